@@ -1,0 +1,141 @@
+"""The MarkerArray layout of detections and ground truth, free of any ROS import.
+
+DESIGN.md fixes the layout: one ``DELETEALL`` marker, then per object, in the
+image's frame and with its stamp, markers sharing the object's ``id``:
+
+- ns ``boxes``: CUBE, pose = centre + orientation ``R_cl·R_y(yaw)`` in the optical
+  frame, scale = (dx, dy, dz), text = ``"<class> <score>"``: the machine-readable record;
+- ns ``edges``: LINE_LIST of the 12 edges; ns ``labels``: TEXT_VIEW_FACING;
+- ns ``perspective_points``: SPHERE_LIST of ``[centre, a … h]`` in 3D.
+
+:func:`detection_markers` gives plain :class:`MarkerSpec` objects; the node
+(rclpy messages) and the bag writer (rosbags messages) each turn them into their
+message type with a few lines, and :func:`box_from_cube` rebuilds the Box3D.
+"""
+from __future__ import annotations
+
+import colorsys
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..geometry import (
+    EDGES, box_corners, box_points, camera_to_level, level_to_camera, quaternion_to_yaw_pitch_roll, yaw_to_quaternion,
+)
+
+# visualization_msgs/Marker constants.
+CUBE, LINE_LIST, SPHERE_LIST, TEXT_VIEW_FACING = 1, 5, 7, 9
+ADD, DELETEALL = 0, 3
+NS_BOXES, NS_EDGES, NS_LABELS, NS_POINTS = "boxes", "edges", "labels", "perspective_points"
+#: Line width (m), sphere diameter (m) and text height (m) of the drawn markers.
+LINE_WIDTH, SPHERE_SIZE, TEXT_HEIGHT = 0.02, 0.05, 0.12
+#: Alpha of the CUBE (translucent so the edges stay visible).
+CUBE_ALPHA = 0.25
+
+
+@dataclass
+class MarkerSpec:
+    """One visualization_msgs/Marker's content (frame and stamp come from the image)."""
+
+    ns: str = ""
+    id: int = 0
+    type: int = CUBE
+    action: int = ADD
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)  # x, y, z, w
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # r, g, b, a
+    points: list[tuple[float, float, float]] = field(default_factory=list)
+    text: str = ""
+
+
+def class_color(class_index: int, alpha: float = 1.0) -> tuple[float, float, float, float]:
+    """A stable, well-spread colour for a class index (golden-ratio hues)."""
+    r, g, b = colorsys.hsv_to_rgb((class_index * 0.618033988749895) % 1.0, 0.85, 0.95)
+    return (r, g, b, alpha)
+
+
+def cube_text(name: str, score: float) -> str:
+    """``"<class> <score>"`` as the CUBE's text (score with 4 decimals)."""
+    return f"{name} {score:.4f}"
+
+
+def parse_cube_text(text: str) -> tuple[str, float]:
+    """Inverse of :func:`cube_text`; ``ValueError`` naming the text if malformed."""
+    name, sep, score = text.rpartition(" ")
+    try:
+        if not sep or not name:
+            raise ValueError
+        return name, float(score)
+    except ValueError:
+        raise ValueError(f"CUBE marker text {text!r} is not '<class> <score>'") from None
+
+
+def detection_markers(
+    boxes3d: np.ndarray,
+    pitch: float,
+    roll: float,
+    class_names: list[str],
+    scores: np.ndarray,
+    class_indices: np.ndarray | None = None,
+) -> list[MarkerSpec]:
+    """The design's MarkerArray for boxes in L seen by a camera with ``pitch``/``roll``.
+
+    Args:
+        boxes3d (np.ndarray[N, 7]): boxes in L.
+        class_names (list[str]): N names; scores (np.ndarray[N]): 1 for ground truth.
+        class_indices (np.ndarray[N], optional): for colours; defaults to 0.
+    Returns:
+        ``1 + 4·N`` specs: DELETEALL, then per object boxes, edges, labels, points.
+    """
+    boxes3d = np.asarray(boxes3d, dtype=np.float64).reshape(-1, 7)
+    n = len(boxes3d)
+    if len(class_names) != n or len(scores) != n:
+        raise ValueError(f"got {n} boxes, {len(class_names)} class names and {len(scores)} scores")
+    specs = [MarkerSpec(action=DELETEALL)]
+    if n == 0:
+        return specs
+    idx = np.zeros(n, dtype=np.int64) if class_indices is None else np.asarray(class_indices)
+    quats = yaw_to_quaternion(boxes3d[:, 6], np.full(n, pitch), np.full(n, roll))
+    centres = level_to_camera(boxes3d[:, None, :3], pitch, roll)[:, 0]
+    corners = level_to_camera(box_corners(boxes3d), pitch, roll)
+    pts = level_to_camera(box_points(boxes3d), pitch, roll)
+    for i in range(n):
+        color = class_color(int(idx[i]))
+        centre = tuple(float(v) for v in centres[i])
+        specs.append(MarkerSpec(
+            ns=NS_BOXES, id=i, type=CUBE, position=centre, orientation=tuple(float(v) for v in quats[i]),
+            scale=tuple(float(v) for v in boxes3d[i, 3:6]), color=color[:3] + (CUBE_ALPHA,),
+            text=cube_text(class_names[i], float(scores[i])),
+        ))
+        specs.append(MarkerSpec(
+            ns=NS_EDGES, id=i, type=LINE_LIST, scale=(LINE_WIDTH, 0.0, 0.0), color=color,
+            points=[tuple(float(v) for v in corners[i, j]) for e in EDGES for j in e],
+        ))
+        top = corners[i, :4].mean(0)
+        specs.append(MarkerSpec(
+            ns=NS_LABELS, id=i, type=TEXT_VIEW_FACING, color=color, scale=(0.0, 0.0, TEXT_HEIGHT),
+            position=(float(top[0]), float(top[1]) - TEXT_HEIGHT, float(top[2])),
+            text=f"{class_names[i]} {float(scores[i]):.2f}",
+        ))
+        specs.append(MarkerSpec(
+            ns=NS_POINTS, id=i, type=SPHERE_LIST, scale=(SPHERE_SIZE,) * 3, color=color,
+            points=[tuple(float(v) for v in p) for p in pts[i]],
+        ))
+    return specs
+
+
+def box_from_cube(
+    position: np.ndarray, orientation: np.ndarray, scale: np.ndarray
+) -> tuple[np.ndarray, float, float]:
+    """Rebuild a Box3D in L, and the camera pitch/roll, from a ``boxes`` CUBE marker.
+
+    Args:
+        position (3,), orientation (4,) ``(x, y, z, w)``, scale (3,) — as in the marker.
+    Returns:
+        (box3d (7,), pitch, roll): the orientation's y axis is gravity in C.
+    """
+    yaw, pitch, roll = quaternion_to_yaw_pitch_roll(np.asarray(orientation, dtype=np.float64))
+    centre_l = camera_to_level(np.asarray(position, dtype=np.float64)[None], float(pitch), float(roll))[0]
+    box = np.concatenate([centre_l, np.asarray(scale, dtype=np.float64), [float(yaw)]])
+    return box, float(pitch), float(roll)
