@@ -1,0 +1,45 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>perspectivenet_ros</name>
+  <version>0.1.0</version>
+  <description>
+    PerspectiveNet: monocular 3D object detection from one RGB image, with perspective
+    points. Installs the ROS-free core (perspectivenet_core) and the ROS 2 node and tools
+    (perspectivenet_ros).
+  </description>
+  <maintainer email="perspectivenet@example.com">PerspectiveNet maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <!-- ROS 2 packages (rclpy includes rclpy.lifecycle). -->
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+
+  <!-- Python libraries with system rosdep keys. -->
+  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-torchvision</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-shapely</exec_depend>
+
+  <!-- Python libraries that rosdep installs with pip. -->
+  <exec_depend>python3-safetensors-pip</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

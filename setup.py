@@ -1,0 +1,32 @@
+"""ament_python build of perspectivenet_ros; installs perspectivenet_core beside it."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE_NAME = "perspectivenet_ros"
+
+# Console scripts land in lib/perspectivenet_ros/ (see setup.cfg), where `ros2 run` finds them.
+# One line per executable: "name = module.path:function".
+CONSOLE_SCRIPTS: list[str] = []
+
+setup(
+    name=PACKAGE_NAME,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    # Shipped weights and data files (globs may match nothing yet).
+    package_data={"perspectivenet_core": ["models/*.safetensors", "data/*.json"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE_NAME}"]),
+        (f"share/{PACKAGE_NAME}", ["package.xml"]),
+        (f"share/{PACKAGE_NAME}/config", sorted(glob("config/*.yaml"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="PerspectiveNet maintainers",
+    maintainer_email="perspectivenet@example.com",
+    description="PerspectiveNet monocular 3D object detection, with a ROS 2 Jazzy node.",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    entry_points={"console_scripts": CONSOLE_SCRIPTS},
+)
