@@ -79,7 +79,7 @@ def flip_annotation(
     Returns:
         (K, roll, boxes3d, boxes2d, points) of the mirrored image.
     """
-    roll = torch.as_tensor(roll)
+    roll = as_tensor(roll, K)  # K's dtype: a float roll must not drop to float32
     return (
         flip_intrinsics(K, width),
         -roll,

@@ -212,8 +212,8 @@ def yaw_to_quaternion(yaw: Tensor, pitch: Tensor, roll: Tensor) -> Tensor:
     >>> yaw_to_quaternion(torch.tensor(0.0), torch.tensor(0.0), torch.tensor(0.0))
     tensor([0., 0., 0., 1.])
     """
-    yaw = torch.as_tensor(yaw)
-    return matrix_to_quaternion(R_cl(as_tensor(pitch, yaw), as_tensor(roll, yaw)) @ rot_y(yaw))
+    yaw, pitch = float_pair(yaw, pitch)  # a float yaw takes the dtype of a tensor pitch
+    return matrix_to_quaternion(R_cl(pitch, as_tensor(roll, yaw)) @ rot_y(yaw))
 
 
 @numpy_io
@@ -221,8 +221,8 @@ def quaternion_to_yaw_pitch_roll(q: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     """Inverse of :func:`yaw_to_quaternion` for a gravity-aligned orientation.
 
     The rotation's y column is gravity in C, which gives pitch/roll; the rest is yaw.
-    Use :func:`perspectivenet_core.geometry.omni3d.split_gravity_aligned` to check
-    that an arbitrary rotation is gravity-aligned.
+    Use :func:`perspectivenet_core.geometry.omni3d.omni3d_to_box3d` (with ``gravity``)
+    to check that an arbitrary rotation is gravity-aligned.
 
     Returns:
         (yaw, pitch, roll), each Tensor[...], radians, yaw in (−π, π].
@@ -231,6 +231,7 @@ def quaternion_to_yaw_pitch_roll(q: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     return yaw_pitch_roll_from_matrix(R)
 
 
+@numpy_io
 def yaw_pitch_roll_from_matrix(R: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     """(yaw, pitch, roll) of ``R = R_cl(pitch, roll) · R_y(yaw)``; no alignment check."""
     pitch, roll = pitch_roll_from_gravity(R[..., :, 1])
