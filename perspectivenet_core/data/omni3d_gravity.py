@@ -63,7 +63,7 @@ def resolve_boxes(
     """
     if image_pitch_roll is not None:
         pitch, roll = image_pitch_roll
-        g = gravity_from_pitch_roll(np.array(pitch, dtype=np.float64), np.array(roll, dtype=np.float64))
+        g = gravity_from_pitch_roll(np.array([pitch], dtype=np.float64), np.array([roll], dtype=np.float64))[0]
         g = np.asarray(g, dtype=np.float64)
         known = True
     else:
@@ -91,9 +91,9 @@ def resolve_boxes(
         if valid[j]:
             aligned[j] = False
         # Nearest gravity-aligned box, kept only so the (ignored) object can be drawn.
-        R_l = R_cl(np.array(pitch, dtype=np.float64), np.array(roll, dtype=np.float64)).T @ R
+        R_l = R_cl(np.array([pitch], dtype=np.float64), np.array([roll], dtype=np.float64))[0].T @ R
         yaw = np.arctan2(R_l[0, 2], R_l[0, 0])
-        centre = camera_to_level(center[None], np.array(pitch, dtype=np.float64), np.array(roll, dtype=np.float64))[0]
+        centre = camera_to_level(center[None], float(pitch), float(roll))[0]
         boxes[j] = np.concatenate([centre, dims[::-1], [yaw]])
     if todo:
         idx = [t[0] for t in todo]
