@@ -30,11 +30,16 @@ def numpy_io(fn: Callable[..., Any]) -> Callable[..., Any]:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         if not any(isinstance(a, np.ndarray) for a in (*args, *kwargs.values())):
             return fn(*args, **kwargs)
-        conv = lambda a: torch.as_tensor(a, dtype=torch.float64) if isinstance(a, np.ndarray) else a
+        conv = lambda a: torch.as_tensor(_positive_strides(a), dtype=torch.float64) if isinstance(a, np.ndarray) else a
         out = fn(*[conv(a) for a in args], **{k: conv(v) for k, v in kwargs.items()})
         return _to_numpy(out)
 
     return wrapper
+
+
+def _positive_strides(a: np.ndarray) -> np.ndarray:
+    """``a``, copied if it is a view with negative strides (``a[::-1]``), which torch cannot wrap."""
+    return a.copy() if any(s < 0 for s in a.strides) else a
 
 
 def _to_numpy(out: Any) -> Any:
