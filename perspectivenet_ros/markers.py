@@ -1,0 +1,65 @@
+"""MarkerSpec (perspectivenet_core.data.markers) → rclpy ``visualization_msgs`` and back.
+
+The layout itself — DELETEALL, then per detection ``boxes`` / ``edges`` / ``labels`` /
+``perspective_points`` — lives in the core (:func:`detection_markers`); this module only
+fills messages, so the node, the replay tool and the tests share one adapter.
+"""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from perspectivenet_core.data.markers import NS_BOXES, MarkerSpec, box_from_cube, detection_markers, parse_cube_text
+
+
+def marker_from_spec(spec: MarkerSpec, header) -> Marker:
+    """One :class:`MarkerSpec` as a ``visualization_msgs/Marker`` in ``header``'s frame and stamp."""
+    marker = Marker()
+    marker.header = header
+    marker.ns, marker.id, marker.type, marker.action = spec.ns, int(spec.id), int(spec.type), int(spec.action)
+    p, q = marker.pose.position, marker.pose.orientation
+    p.x, p.y, p.z = (float(v) for v in spec.position)
+    q.x, q.y, q.z, q.w = (float(v) for v in spec.orientation)
+    marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in spec.scale)
+    r, g, b, a = (float(v) for v in spec.color)
+    marker.color = ColorRGBA(r=r, g=g, b=b, a=a)
+    marker.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in spec.points]
+    marker.text = spec.text
+    return marker
+
+
+def marker_array(specs: list[MarkerSpec], header) -> MarkerArray:
+    """The specs, in order, as one ``MarkerArray``; every marker carries ``header``."""
+    return MarkerArray(markers=[marker_from_spec(spec, header) for spec in specs])
+
+
+def detections_to_markers(detections, header) -> MarkerArray:
+    """A Predictor's ``Detections`` as the design's MarkerArray (CUBE text ``"<class> <score>"``)."""
+    specs = detection_markers(detections.boxes3d, detections.pitch, detections.roll,
+                              list(detections.class_names), detections.scores, detections.class_ids)
+    return marker_array(specs, header)
+
+
+def boxes_from_markers(markers) -> tuple[np.ndarray, list[str], np.ndarray, float | None, float | None]:
+    """Rebuild the detections of a MarkerArray from its ``boxes`` CUBEs (rclpy or rosbags messages).
+
+    Returns:
+        (boxes3d (N, 7) in L, class names (N), scores (N), pitch, roll) — pitch/roll of the last
+        CUBE (all CUBEs of one frame share them), None when there are none.
+    """
+    boxes, names, scores = [], [], []
+    pitch = roll = None
+    for marker in markers.markers:
+        if marker.ns != NS_BOXES or marker.type != Marker.CUBE:
+            continue
+        p, q, s = marker.pose.position, marker.pose.orientation, marker.scale
+        box, pitch, roll = box_from_cube(np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]),
+                                         np.array([s.x, s.y, s.z]))
+        name, score = parse_cube_text(marker.text)
+        boxes.append(box)
+        names.append(name)
+        scores.append(score)
+    boxes3d = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    return boxes3d, names, np.asarray(scores, dtype=np.float64), pitch, roll

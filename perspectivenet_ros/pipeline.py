@@ -1,0 +1,105 @@
+"""One frame's way from messages to the Predictor's inputs, shared by the node and the replay tool.
+
+``image message + latest CameraInfo (+ Imu) → RGB image, K, pitch, roll`` as plain
+functions: decoding (conversions), intrinsics matched by size, undistortion
+(rectify), the gravity source. Anything unusable raises
+:class:`~perspectivenet_ros.conversions.BadInputError` whose ``kind`` names the
+diagnostics counter; the caller decides to skip the frame and warn.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from perspectivenet_core.data.bag_messages import stamp_ns
+
+from .conversions import BadInputError, CameraModel, compressed_to_rgb, gravity_from_imu, image_to_rgb
+from .params import DetectorParams
+from .rectify import Rectifier
+
+
+@dataclass
+class PreparedFrame:
+    """What the Predictor needs for one image."""
+
+    rgb: np.ndarray  # (H, W, 3) uint8, rectified when the camera is distorted and rectify=auto
+    K: np.ndarray  # (3, 3) float64 intrinsics of ``rgb``
+    pitch: float | None  # radians; None: the model's learned camera head
+    roll: float | None
+    rectified: bool
+
+
+def decode(msg, *, compressed: bool, max_side: int) -> np.ndarray:
+    """An Image or CompressedImage message → RGB uint8 (H, W, 3)."""
+    return compressed_to_rgb(msg, max_side=max_side) if compressed else image_to_rgb(msg, max_side=max_side)
+
+
+def gravity(params: DetectorParams, imu_msg, image_stamp_ns: int | None = None) -> tuple[float | None, float | None]:
+    """``(pitch, roll)`` from the configured source; ``(None, None)`` for the learned head.
+
+    Convention: ``gravity_source=imu`` reads the latest Imu, expressed in the camera optical
+    frame (no tf lookup), refused when its stamp is more than ``imu_timeout_s`` away from the
+    image's; ``fixed`` converts ``pitch_deg``/``roll_deg`` to radians.
+    """
+    if params.gravity_source == "model":
+        return None, None
+    if params.gravity_source == "fixed":
+        return math.radians(params.pitch_deg), math.radians(params.roll_deg)
+    if imu_msg is None:
+        raise BadInputError("gravity_source is 'imu' but no Imu message has been received on 'imu'", "no_imu")
+    if image_stamp_ns is not None:
+        age_s = abs(image_stamp_ns - stamp_ns(imu_msg.header)) * 1e-9
+        if age_s > params.imu_timeout_s:
+            raise BadInputError(f"the latest Imu is {age_s:.3f} s away from the image (imu_timeout_s = "
+                                f"{params.imu_timeout_s})", "stale_imu")
+    return gravity_from_imu(imu_msg)
+
+
+def prepare_frame(
+    image_msg, camera: CameraModel | None, imu_msg, params: DetectorParams, rectifier: Rectifier,
+) -> PreparedFrame:
+    """Decode ``image_msg``, then :func:`prepare_rgb`."""
+    rgb = decode(image_msg, compressed=params.compressed, max_side=params.max_image_side)
+    return prepare_rgb(rgb, camera, imu_msg, params, rectifier, stamp_ns(image_msg.header))
+
+
+def prepare_rgb(
+    rgb: np.ndarray, camera: CameraModel | None, imu_msg, params: DetectorParams, rectifier: Rectifier,
+    image_stamp_ns: int | None = None,
+) -> PreparedFrame:
+    """Pick the decoded image's intrinsics from ``camera``, undistort it, read gravity.
+
+    Raises:
+        BadInputError: no CameraInfo (``no_camera_info``), a CameraInfo of another size
+        (``camera_info_mismatch``), no or unusable Imu (``no_imu``, ``bad_imu``).
+    """
+    height, width = rgb.shape[:2]
+    if camera is None:
+        raise BadInputError("no CameraInfo received on 'camera_info' yet", "no_camera_info")
+    if (camera.width, camera.height) != (width, height):
+        raise BadInputError(f"CameraInfo is for {camera.width}x{camera.height} but the image is {width}x{height}",
+                            "camera_info_mismatch")
+    K, rectified = camera.K, False
+    if params.rectify == "auto" and camera.distorted:
+        rgb, K = rectifier.rectify(rgb, camera)
+        rectified = True
+    pitch, roll = gravity(params, imu_msg, image_stamp_ns)
+    return PreparedFrame(rgb=rgb, K=K, pitch=pitch, roll=roll, rectified=rectified)
+
+
+def keep_classes(detections, class_filter: list[str]):
+    """``detections`` restricted to the classes named in ``class_filter`` (empty: all)."""
+    if not class_filter:
+        return detections
+    keep = np.array([name in class_filter for name in detections.class_names], dtype=bool)
+    changes = {}
+    for item in dataclasses.fields(detections):
+        value = getattr(detections, item.name)
+        if isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(keep):
+            changes[item.name] = value[keep]
+        elif isinstance(value, list) and len(value) == len(keep):
+            changes[item.name] = [v for v, k in zip(value, keep) if k]
+    return dataclasses.replace(detections, **changes)

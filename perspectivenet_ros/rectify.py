@@ -1,0 +1,74 @@
+"""Undistortion of images from a distorted camera, with maps cached per CameraInfo.
+
+Convention:
+    The rectified image keeps the input's size and its optical frame (the stereo
+    rectification rotation ``R`` is not applied, so the detections stay in the header's
+    ``frame_id``). Its intrinsics — the new camera matrix — are ``P[:, :3]`` when ``P`` holds
+    a valid focal length, else ``K``: the matrix the inference then uses. Supported models:
+    ``plumb_bob`` and ``rational_polynomial`` (cv2.initUndistortRectifyMap) and
+    ``equidistant`` (cv2.fisheye).
+"""
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import cv2
+import numpy as np
+
+from .conversions import BadInputError, CameraModel
+
+PINHOLE_MODELS = ("plumb_bob", "rational_polynomial")
+FISHEYE_MODELS = ("equidistant",)
+#: Distinct CameraInfos whose maps are kept (a stream has one; this bounds memory if it changes).
+CACHE_SIZE = 4
+
+
+def new_camera_matrix(camera: CameraModel) -> np.ndarray:
+    """The rectified image's intrinsics: ``P[:, :3]`` if usable, else ``K`` (3, 3)."""
+    P = camera.P[:, :3]
+    if np.all(np.isfinite(P)) and P[0, 0] > 0 and P[1, 1] > 0:
+        return P.copy()
+    return camera.K.copy()
+
+
+class Rectifier:
+    """Undistorts images; the remap tables are computed once per distinct CameraInfo."""
+
+    def __init__(self, cache_size: int = CACHE_SIZE) -> None:
+        self._maps: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
+        self._cache_size = cache_size
+
+    def __len__(self) -> int:
+        return len(self._maps)
+
+    def maps(self, camera: CameraModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(map1, map2, K_new)`` for ``camera``, from the cache when possible."""
+        key = camera.key
+        if key in self._maps:
+            self._maps.move_to_end(key)
+            return self._maps[key]
+        K_new = new_camera_matrix(camera)
+        size = (camera.width, camera.height)
+        model = camera.distortion_model.lower()
+        if model in PINHOLE_MODELS:
+            map1, map2 = cv2.initUndistortRectifyMap(camera.K, camera.D, None, K_new, size, cv2.CV_16SC2)
+        elif model in FISHEYE_MODELS:
+            if camera.D.size < 4:
+                raise BadInputError(f"equidistant distortion needs 4 coefficients; got {camera.D.size}",
+                                    "bad_camera_info")
+            map1, map2 = cv2.fisheye.initUndistortRectifyMap(
+                camera.K, camera.D[:4], np.eye(3), K_new, size, cv2.CV_16SC2)
+        else:
+            raise BadInputError(f"cannot rectify distortion model {camera.distortion_model!r} "
+                                f"(supported: {', '.join(PINHOLE_MODELS + FISHEYE_MODELS)})", "bad_camera_info")
+        self._maps[key] = (map1, map2, K_new)
+        while len(self._maps) > self._cache_size:
+            self._maps.popitem(last=False)
+        return self._maps[key]
+
+    def rectify(self, rgb: np.ndarray, camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
+        """``(rectified image (H, W, 3), K_new (3, 3))``; an undistorted camera passes through."""
+        if not camera.distorted:
+            return rgb, camera.K
+        map1, map2, K_new = self.maps(camera)
+        return cv2.remap(rgb, map1, map2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT), K_new
