@@ -1,0 +1,230 @@
+"""PerspectiveNet's RoI heads: torchvision's ``RoIHeads`` plus perspective-point and 3D branches.
+
+Like torchvision's keypoint branch, the extra branches run on the positive sampled
+RoIs during training and on the post-processed detections at inference (the predicted
+class selects the class-specific outputs). Sampling, 2D losses and detection
+post-processing are torchvision's (``select_training_samples``, ``fastrcnn_loss``,
+``postprocess_detections``).
+
+Ignored ground truth (``target["ignore"]``) reaches ``select_training_samples`` with
+label −1: a proposal whose best match is an ignored object with IoU ≥ 0.5 gets label −1,
+which torchvision's sampler skips, so it is neither a positive nor a negative. Proposals
+matching ignored objects less well are ordinary negatives.
+
+Convention: all pixel quantities here are in the model's *resized* input; ``cameras``
+carry the matching (scaled) K.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+from torchvision.models.detection.roi_heads import RoIHeads, fastrcnn_loss, keypointrcnn_loss
+from torchvision.ops import MultiScaleRoIAlign
+
+from ..geometry import backproject, denormalize_points, normalize_points
+from . import losses as L
+from .coder import BinResidualCoder, decode_size, encode_size
+from .config import LossConfig
+from .heads import Box3dPredictor, Fusion, HeatmapBranch, TemplatePredictor
+
+#: Decoded distances are kept at least this far from the camera centre (metres).
+MIN_DISTANCE = 0.05
+
+
+@dataclass(kw_only=True)
+class LossSwitches:
+    """Which optional losses the heads compute."""
+
+    use_pp_loss: bool  # L_pp
+    use_consistency_loss: bool  # L_p and L_proj (once enabled by set_consistency_losses)
+
+
+class PerspectiveRoIHeads(RoIHeads):
+    """torchvision ``RoIHeads`` with the perspective-point (template or heatmap) and 3D branches.
+
+    Args (keyword-only): the torchvision box parts (``box_roi_pool``, ``box_head``,
+    ``box_predictor`` and sampling / post-processing settings), then
+    ``pp_head`` + ``pp_predictor`` (template branch) or ``heatmap_roi_pool`` +
+    ``heatmap_branch`` (heatmap branch) or neither (S1); ``box3d_head``,
+    ``box3d_predictor``, ``fusion``; coders for distance and yaw; loss weights and switches.
+    """
+
+    def __init__(self, *, box_roi_pool: MultiScaleRoIAlign, box_head: nn.Module, box_predictor: nn.Module,
+                 fg_iou_thresh: float, bg_iou_thresh: float, batch_size_per_image: int,
+                 positive_fraction: float, score_thresh: float, nms_thresh: float, detections_per_img: int,
+                 pp_head: nn.Module | None, pp_predictor: TemplatePredictor | None,
+                 heatmap_roi_pool: MultiScaleRoIAlign | None, heatmap_branch: HeatmapBranch | None,
+                 box3d_head: nn.Module, box3d_predictor: Box3dPredictor, fusion: Fusion,
+                 distance_coder: BinResidualCoder, yaw_coder: BinResidualCoder,
+                 weights: LossConfig, switches: LossSwitches) -> None:
+        super().__init__(box_roi_pool, box_head, box_predictor, fg_iou_thresh, bg_iou_thresh,
+                         batch_size_per_image, positive_fraction, None, score_thresh, nms_thresh,
+                         detections_per_img)
+        self.pp_head, self.pp_predictor = pp_head, pp_predictor
+        self.heatmap_roi_pool, self.heatmap_branch = heatmap_roi_pool, heatmap_branch
+        self.box3d_head, self.box3d_predictor, self.fusion = box3d_head, box3d_predictor, fusion
+        self.distance_coder, self.yaw_coder = distance_coder, yaw_coder
+        self.weights, self.switches = weights, switches
+        self.consistency_enabled = False  # set by PerspectiveNet.set_consistency_losses
+
+    # ---------------------------------------------------------------- branches
+    def forward_3d(self, features: dict[str, Tensor], pooled: Tensor, rois: list[Tensor],
+                   image_shapes: list[tuple[int, int]], classes: Tensor, K: Tensor, pitch: Tensor,
+                   roll: Tensor, mean_sizes: Tensor) -> dict[str, Tensor]:
+        """Run the perspective and 3D branches on RoIs and compose their 3D boxes.
+
+        Args:
+            pooled (Tensor[N, C_fpn, S, S]): RoIAlign of ``rois`` (all images concatenated).
+            rois (list[Tensor[N_i, 4]]): per image, pixels; classes (Tensor[N]): 0-based class index
+                selecting the class-specific outputs; K (Tensor[N, 3, 3]), pitch, roll (Tensor[N]):
+                each RoI's camera; mean_sizes (Tensor[N, 3]): class mean size of each RoI.
+        Returns:
+            dict with "points" (Tensor[N, 9, 2] normalised, absent in S1), "heatmaps" (heatmap
+            branch), "offset" (S1), "dist_logits"/"dist_res" (N, Bd), "yaw_logits"/"yaw_res" (N, By),
+            "size" (N, 3) encoded, "gate" (N, when gated), "points_px" (N, 9, 2; S1: centre only,
+            N, 1, 2), "boxes3d" (N, 7) in L.
+        """
+        boxes = torch.cat(rois) if rois else pooled.new_zeros((0, 4))
+        out: dict[str, Tensor] = {}
+        f_pp = None
+        if self.pp_predictor is not None:
+            f_pp = self.pp_head(pooled)
+            all_points = self.pp_predictor(f_pp)  # (N, C, 9, 2)
+            out["points"] = all_points[torch.arange(len(classes), device=classes.device), classes]
+        elif self.heatmap_branch is not None:
+            ext = [_extend(r) for r in rois]
+            logits, points, f_pp = self.heatmap_branch(self.heatmap_roi_pool(features, ext, image_shapes))
+            out["heatmaps"], out["points"] = logits, points
+        fused, gate = self.fusion(self.box3d_head(pooled), f_pp)
+        if gate is not None:
+            out["gate"] = gate
+        idx = torch.arange(len(classes), device=classes.device)
+        out.update({k: v[idx, classes] for k, v in self.box3d_predictor(fused).items()})
+        if "points" in out:
+            out["points_px"] = denormalize_points(out["points"], boxes)
+            centre_px = out["points_px"][:, 0]
+        else:
+            centre_px = L.decode_center_offset(out["offset"], boxes)
+            out["points_px"] = centre_px[:, None]
+        distance = self.distance_coder.decode_logits(out["dist_logits"], out["dist_res"]).clamp_min(MIN_DISTANCE)
+        yaw = self.yaw_coder.decode_logits(out["yaw_logits"], out["yaw_res"])
+        size = decode_size(out["size"], mean_sizes)
+        centre = backproject(centre_px, distance, K, pitch, roll)
+        out["boxes3d"] = torch.cat([centre, size, yaw[:, None]], -1)
+        return out
+
+    def losses_3d(self, out: dict[str, Tensor], rois: list[Tensor], gt: dict[str, Tensor], K: Tensor,
+                  pitch: Tensor, roll: Tensor, mean_sizes: Tensor,
+                  heatmap_targets: tuple[list[Tensor], list[Tensor]] | None) -> dict[str, Tensor]:
+        """Weighted 3D-side losses of the positive RoIs (keys ``loss_*``); see losses.py."""
+        w, boxes = self.weights, (torch.cat(rois) if rois else K.new_zeros((0, 4)))
+        gt3d, gt_points = gt["boxes3d"], gt["points"]
+        dist_bin, dist_res = self.distance_coder.encode(gt3d[:, :3].norm(dim=-1))
+        yaw_bin, yaw_res = self.yaw_coder.encode(gt3d[:, 6])
+        losses = {
+            "loss_dis": w.dis * L.bin_residual_loss(out["dist_logits"], out["dist_res"], dist_bin, dist_res),
+            "loss_ori": w.ori * L.bin_residual_loss(out["yaw_logits"], out["yaw_res"], yaw_bin, yaw_res),
+            "loss_size": w.size * L.size_loss(out["size"], encode_size(gt3d[:, 3:6], mean_sizes)),
+            "loss_box3d": w.box3d * L.corner_loss(out["boxes3d"], gt3d),
+        }
+        if "offset" in out:
+            losses["loss_offset"] = w.offset * L.center_offset_loss(out["offset"], gt_points[:, 0], boxes)
+        if self.switches.use_pp_loss and "heatmaps" in out:
+            ext, kps = heatmap_targets
+            matched = [torch.arange(len(k), device=boxes.device) for k in kps]
+            loss = keypointrcnn_loss(out["heatmaps"], ext, kps, matched)
+            losses["loss_pp"] = w.pp * loss
+        elif self.switches.use_pp_loss and "points" in out:
+            target = normalize_points(gt_points, boxes)
+            losses["loss_pp"] = w.pp * L.perspective_point_loss(out["points"], target)
+        if self.switches.use_consistency_loss and self.consistency_enabled:
+            if "points" in out:
+                d1, d2, grav = L.perspective_consistency_losses(out["points"], boxes, K, pitch, roll)
+                losses.update(loss_d1=w.d1 * d1, loss_d2=w.d2 * d2, loss_grav=w.grav * grav)
+            losses["loss_proj"] = w.proj * L.projection_loss(out["boxes3d"], gt_points, boxes, K, pitch, roll)
+        return losses
+
+    # ---------------------------------------------------------------- forward
+    def forward(self, features: dict[str, Tensor], proposals: list[Tensor], image_shapes: list[tuple[int, int]],
+                targets: list[dict[str, Tensor]] | None = None, cameras: list[dict[str, Tensor]] | None = None,
+                class_mean_sizes: Tensor | None = None) -> tuple[list[dict[str, Tensor]], dict[str, Tensor]]:
+        """
+        Args:
+            features (dict[str, Tensor]): FPN levels; proposals (list[Tensor[N_i, 4]]);
+            image_shapes (list[(H, W)]) of the resized images;
+            targets (list[dict]): training targets in resized pixels ("boxes", "labels" with −1 for
+                ignored objects, "boxes3d", "points");
+            cameras (list[dict]): per image "K" (3, 3) scaled to the resized image, "pitch", "roll" ();
+            class_mean_sizes (Tensor[C, 3]).
+        Returns:
+            (detections: list of dicts "boxes", "labels", "scores", "points" (N, 9, 2), "boxes3d" (N, 7)
+            in resized pixels / L; losses: dict ``loss_*``).
+        """
+        if cameras is None or class_mean_sizes is None:
+            raise ValueError("PerspectiveRoIHeads.forward needs cameras and class_mean_sizes")
+        if self.training:
+            if targets is None:
+                raise ValueError("PerspectiveRoIHeads in training mode needs targets")
+            proposals, matched_idxs, labels, regression_targets = self.select_training_samples(proposals, targets)
+        pooled = self.box_roi_pool(features, proposals, image_shapes)
+        class_logits, box_regression = self.box_predictor(self.box_head(pooled))
+
+        if self.training:
+            loss_cls, loss_box2d = fastrcnn_loss(class_logits, box_regression, labels, regression_targets)
+            losses = {"loss_cls": self.weights.cls * loss_cls, "loss_box2d": self.weights.box2d * loss_box2d}
+            pos = [torch.where(lab > 0)[0] for lab in labels]
+            offsets = torch.cumsum(torch.tensor([0] + [len(p) for p in proposals[:-1]]), 0).tolist()
+            flat = torch.cat([p + o for p, o in zip(pos, offsets)])
+            rois = [p[i] for p, i in zip(proposals, pos)]
+            gt_idx = [m[i] for m, i in zip(matched_idxs, pos)]
+            gt = {k: torch.cat([t[k][g] for t, g in zip(targets, gt_idx)]) for k in ("boxes3d", "points", "labels")}
+            K, pitch, roll = _per_roi(cameras, [len(r) for r in rois], pooled)
+            classes = gt["labels"] - 1
+            mean_sizes = class_mean_sizes[classes]
+            out = self.forward_3d(features, pooled[flat], rois, image_shapes, classes, K, pitch, roll, mean_sizes)
+            hm = None
+            if self.heatmap_branch is not None:
+                kps = [torch.cat([torch.nan_to_num(t["points"][g], nan=-1e6, posinf=-1e6, neginf=-1e6),
+                                  torch.ones_like(t["points"][g][..., :1])], -1) for t, g in zip(targets, gt_idx)]
+                hm = ([_extend(r) for r in rois], kps)
+            losses.update(self.losses_3d(out, rois, gt, K, pitch, roll, mean_sizes, hm))
+            return [], losses
+
+        boxes, scores, labels = self.postprocess_detections(class_logits, box_regression, proposals, image_shapes)
+        pooled = self.box_roi_pool(features, boxes, image_shapes)
+        K, pitch, roll = _per_roi(cameras, [len(b) for b in boxes], pooled)
+        classes = torch.cat(labels) - 1
+        out = self.forward_3d(features, pooled, boxes, image_shapes, classes, K, pitch, roll,
+                              class_mean_sizes[classes])
+        counts = [len(b) for b in boxes]
+        points = out["points_px"] if "points" in out else _centre_only(out["points_px"], out["boxes3d"], K, pitch, roll)
+        result = [
+            {"boxes": b, "labels": lab, "scores": s, "points": p, "boxes3d": b3}
+            for b, lab, s, p, b3 in zip(boxes, labels, scores, points.split(counts), out["boxes3d"].split(counts))
+        ]
+        return result, {}
+
+
+def _extend(rois: Tensor) -> Tensor:
+    """Extended (doubled) boxes ``(x1 − w/2, y1 − h/2, x2 + w/2, y2 + h/2)``, Tensor[N, 4]."""
+    wh = rois[:, 2:] - rois[:, :2]
+    return torch.cat([rois[:, :2] - wh / 2, rois[:, 2:] + wh / 2], -1)
+
+
+def _per_roi(cameras: list[dict[str, Tensor]], counts: list[int], like: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """Each image's camera repeated for its RoIs: K (N, 3, 3), pitch (N), roll (N)."""
+    def rep(key: str, shape: tuple[int, ...]) -> Tensor:
+        parts = [c[key].to(like).reshape(1, *shape).expand(n, *shape) for c, n in zip(cameras, counts)]
+        return torch.cat(parts) if parts else like.new_zeros((0, *shape))
+
+    return rep("K", (3, 3)), rep("pitch", ()), rep("roll", ())
+
+
+def _centre_only(centre_px: Tensor, boxes3d: Tensor, K: Tensor, pitch: Tensor, roll: Tensor) -> Tensor:
+    """S1 has no perspective branch: report the projection of its 3D box (centre point kept as predicted)."""
+    from ..geometry import perspective_points
+
+    pts = perspective_points(boxes3d, K, pitch, roll)
+    return torch.cat([centre_px, pts[:, 1:]], 1)
