@@ -21,11 +21,14 @@ def build_record(seed: int, n_objects: int = 3, width: int = 64, height: int = 4
     objects = []
     base = seed * 100 if first_object_id is None else first_object_id
     for i in range(n_objects):
-        box = np.concatenate([
-            [rng.uniform(-1, 1), rng.uniform(-0.5, 0.8), rng.uniform(3, 6)],
-            rng.uniform(0.3, 1.2, 3), [rng.uniform(-np.pi, np.pi)],
-        ])
-        pts = perspective_points(box, K, pitch, roll)
+        while True:  # keep the projected centre well inside the image
+            box = np.concatenate([
+                [rng.uniform(-1, 1), rng.uniform(-0.5, 0.8), rng.uniform(3, 6)],
+                rng.uniform(0.3, 1.2, 3), [rng.uniform(-np.pi, np.pi)],
+            ])
+            pts = perspective_points(box, K, pitch, roll)
+            if 4 <= pts[0, 0] <= width - 5 and 4 <= pts[0, 1] <= height - 5:
+                break
         lo = np.clip(pts.min(0), -0.5, [width - 0.5, height - 0.5])
         hi = np.clip(pts.max(0), -0.5, [width - 0.5, height - 0.5])
         objects.append(ObjectRecord(

@@ -1,0 +1,191 @@
+"""The torch Dataset of annotated images, with 3D-consistent flips and resizing.
+
+``SceneDataset[i]`` is ``(image, target)``: ``image`` a ``Tensor[3, H, W]`` float32 in
+[0, 1] (RGB) and ``target`` a dict (TEAM.md's contract):
+
+=============  ==================  ===========================================
+key            shape / dtype       meaning
+=============  ==================  ===========================================
+boxes          (N, 4) float32      2D boxes (x1, y1, x2, y2), pixels of *this* image
+labels         (N,) int64          class id + 1 (0 is background), 1..C
+boxes3d        (N, 7) float32      boxes in L (cx, cy, cz, dx, dy, dz, yaw)
+points         (N, 9, 2) float32   perspective points, pixels of this image
+K              (3, 3) float32      intrinsics of this image
+pitch, roll    () float32          radians
+ignore         (N,) bool           present but skipped by losses / evaluation
+visibility     (N,) float32        in [0, 1]
+image_id       () int64
+=============  ==================  ===========================================
+
+Convention: the augmentations keep the annotations *exactly* consistent — after a
+flip (:func:`~perspectivenet_core.geometry.flip_annotation`: ``u → W − 1 − u``, roll
+→ −roll, yaw → −yaw, corners re-ordered) or a resize (``u → s·(u + ½) − ½`` with
+:func:`~perspectivenet_core.geometry.scale_intrinsics`), ``points`` still equal
+``perspective_points(boxes3d, K, pitch, roll)``. ``box_jitter`` only moves the 2D boxes.
+Random draws depend only on ``(seed, epoch, index)`` (see :meth:`SceneDataset.set_epoch`).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch import Tensor
+
+from ..categories import CLASS_TO_ID, CLASSES, typical_extents
+from ..geometry import flip_annotation, scale_intrinsics, scale_points
+from .omni3d_json import read_dataset
+from .records import ImageRecord
+
+__all__ = ["SceneDataset", "collate", "class_mean_sizes"]
+
+#: Jittered boxes keep at least this width/height (pixels); otherwise the box is left unjittered.
+MIN_JITTERED_SIZE = 1.0
+
+
+class SceneDataset(torch.utils.data.Dataset):
+    """Image records (or an Omni3D-style JSON) as model inputs and targets.
+
+    Args:
+        records_or_json: a sequence of :class:`ImageRecord` or the path of a JSON
+            read with :func:`.omni3d_json.read_dataset`.
+        short_side: resize so that min(H, W) equals this (None: keep the size);
+            ``cv2.INTER_AREA`` when shrinking, ``INTER_LINEAR`` when enlarging.
+        flip_prob: probability of a horizontal, 3D-consistent flip.
+        seed: base seed of the random draws (≥ 0).
+        root: folder of the image files (default: the JSON's folder).
+        box_jitter: shift each 2D box side by up to this fraction of the box's
+            width / height (uniform), clipped to the image.
+    """
+
+    def __init__(
+        self,
+        records_or_json: Sequence[ImageRecord] | str | Path,
+        *,
+        short_side: int | None = None,
+        flip_prob: float = 0.0,
+        seed: int = 0,
+        root: str | Path | None = None,
+        box_jitter: float = 0.0,
+    ):
+        if isinstance(records_or_json, (str, Path)):
+            path = Path(records_or_json)
+            root = path.parent if root is None else root
+            records = read_dataset(path, root=root)
+        else:
+            records = list(records_or_json)
+        if short_side is not None and short_side <= 0:
+            raise ValueError(f"short_side must be a positive number of pixels or None; got {short_side}")
+        if not 0.0 <= flip_prob <= 1.0:
+            raise ValueError(f"flip_prob must be in [0, 1]; got {flip_prob}")
+        if not 0.0 <= box_jitter < 0.5:
+            raise ValueError(f"box_jitter must be in [0, 0.5); got {box_jitter}")
+        if seed < 0:
+            raise ValueError(f"seed must be ≥ 0; got {seed}")
+        for rec in records:
+            for j, o in enumerate(rec.objects):
+                if o.category not in CLASS_TO_ID:
+                    raise ValueError(f"image {rec.image_id}, object {j}: unknown category {o.category!r}")
+        self.records = records
+        self.root = root
+        self.short_side, self.flip_prob, self.seed, self.box_jitter = short_side, flip_prob, seed, box_jitter
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        """Select the random draws of this epoch (call before each epoch, like DistributedSampler)."""
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def __getitem__(self, index: int) -> tuple[Tensor, dict[str, Tensor]]:
+        rec = self.records[index]
+        image = rec.load_image(self.root)
+        if image.shape != (rec.height, rec.width, 3) or image.dtype != np.uint8:
+            raise ValueError(f"image {rec.image_id}: pixels are {image.dtype} {image.shape}, "
+                             f"the record says ({rec.height}, {rec.width}, 3) uint8")
+        n = len(rec.objects)
+        K = np.asarray(rec.K, dtype=np.float64)
+        pitch, roll = float(rec.pitch), float(rec.roll)
+        boxes = np.array([o.box2d for o in rec.objects], dtype=np.float64).reshape(n, 4)
+        boxes3d = np.array([o.box3d for o in rec.objects], dtype=np.float64).reshape(n, 7)
+        points = np.array([o.points for o in rec.objects], dtype=np.float64).reshape(n, 9, 2)
+        rng = np.random.default_rng((self.seed, self.epoch, index))
+        flip, jitter = rng.random() < self.flip_prob, rng.uniform(-1.0, 1.0, (n, 4))
+
+        if flip:
+            image = np.ascontiguousarray(image[:, ::-1])
+            K, roll_t, boxes3d, boxes, points = flip_annotation(rec.width, K, roll, boxes3d, boxes, points)
+            roll = float(np.asarray(roll_t).reshape(-1)[0])
+        if self.short_side is not None:
+            image, K, boxes, points = _resize(image, K, boxes, points, self.short_side)
+        if self.box_jitter > 0 and n:
+            boxes = _jitter(boxes, jitter * self.box_jitter, image.shape[1], image.shape[0])
+
+        target = {
+            "boxes": torch.as_tensor(boxes, dtype=torch.float32),
+            "labels": torch.tensor([CLASS_TO_ID[o.category] + 1 for o in rec.objects], dtype=torch.int64),
+            "boxes3d": torch.as_tensor(boxes3d, dtype=torch.float32),
+            "points": torch.as_tensor(points, dtype=torch.float32),
+            "K": torch.as_tensor(K, dtype=torch.float32),
+            "pitch": torch.tensor(pitch, dtype=torch.float32),
+            "roll": torch.tensor(roll, dtype=torch.float32),
+            "ignore": torch.tensor([bool(o.ignore) for o in rec.objects], dtype=torch.bool),
+            "visibility": torch.tensor([float(o.visibility) for o in rec.objects], dtype=torch.float32),
+            "image_id": torch.tensor(int(rec.image_id), dtype=torch.int64),
+        }
+        tensor = torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))).float().div_(255.0)
+        return tensor, target
+
+
+def _resize(image: np.ndarray, K: np.ndarray, boxes: np.ndarray, points: np.ndarray, short_side: int):
+    """Resize so that the short side is ``short_side``; scale K, boxes and points to match."""
+    h, w = image.shape[:2]
+    s = short_side / min(h, w)
+    new_w, new_h = max(1, round(w * s)), max(1, round(h * s))
+    if (new_w, new_h) == (w, h):
+        return image, K, boxes, points
+    sx, sy = new_w / w, new_h / h
+    interp = cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR
+    image = cv2.resize(image, (new_w, new_h), interpolation=interp)
+    return image, scale_intrinsics(K, sx, sy), scale_points(boxes, sx, sy), scale_points(points, sx, sy)
+
+
+def _jitter(boxes: np.ndarray, fractions: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Shift box sides by ``fractions`` (N, 4) of the box size, clip to the image, keep valid boxes."""
+    wh = np.concatenate([boxes[:, 2:] - boxes[:, :2]] * 2, 1)
+    out = boxes + fractions * wh
+    out[:, 0::2] = out[:, 0::2].clip(-0.5, width - 0.5)
+    out[:, 1::2] = out[:, 1::2].clip(-0.5, height - 0.5)
+    bad = (out[:, 2] - out[:, 0] < MIN_JITTERED_SIZE) | (out[:, 3] - out[:, 1] < MIN_JITTERED_SIZE)
+    out[bad] = boxes[bad]
+    return out
+
+
+def collate(batch: list[tuple[Tensor, dict[str, Tensor]]]) -> tuple[list[Tensor], list[dict[str, Tensor]]]:
+    """Batch for detection models: images of different sizes stay a list, as torchvision expects."""
+    images, targets = zip(*batch) if batch else ((), ())
+    return list(images), list(targets)
+
+
+def class_mean_sizes(records: Sequence[ImageRecord]) -> np.ndarray:
+    """Mean full extents ``(dx, dy, dz)`` per class over non-ignored objects.
+
+    Returns:
+        np.ndarray[C, 3] float64 in :data:`CLASSES` order; classes without samples
+        take :func:`~perspectivenet_core.categories.typical_extents`.
+    """
+    sums = np.zeros((len(CLASSES), 3))
+    counts = np.zeros(len(CLASSES))
+    for rec in records:
+        for o in rec.objects:
+            if not o.ignore:
+                c = CLASS_TO_ID[o.category]
+                sums[c] += np.asarray(o.box3d, dtype=np.float64)[3:6]
+                counts[c] += 1
+    means = typical_extents().copy()
+    seen = counts > 0
+    means[seen] = sums[seen] / counts[seen, None]
+    return means
