@@ -1,0 +1,343 @@
+"""The ``detector`` node: images (+ CameraInfo, Imu) in, 3D detection markers and an overlay out.
+
+Topics (relative, so remappable): subscribes ``image`` (``sensor_msgs/Image``) or, with
+``compressed:=true``, ``image/compressed`` (``CompressedImage``), ``camera_info`` and, for
+``gravity_source:=imu``, ``imu``; publishes ``~/markers`` (MarkerArray, DESIGN.md layout),
+``~/overlay`` (rgb8 Image, only when subscribed or ``overlay:=on``) and ``/diagnostics``.
+Every output carries the input image's header.
+
+Latest-frame semantics: the image callback only stores the newest message in a one-slot
+mailbox (:class:`LatestFrame`); a worker thread takes it, prepares it
+(:mod:`.pipeline`), calls the Predictor and publishes. A frame replaced before the
+worker took it is counted as dropped, so memory stays flat however fast the camera is.
+:class:`DetectorCore` holds all of this for one node, so :class:`DetectorNode` and the
+lifecycle variant (:mod:`.lifecycle_node`) only decide *when* each part starts and stops.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, Imu
+from visualization_msgs.msg import MarkerArray
+from diagnostic_msgs.msg import DiagnosticArray
+
+from perspectivenet_core.data.bag_messages import stamp_ns
+
+from . import params as parameters
+from .conversions import BadInputError, camera_from_info, rgb_to_image
+from .diagnostics import DetectorStats, diagnostic_array
+from .markers import detections_to_markers
+from .model import apply_settings, check_class_filter, load_predictor, model_label
+from .overlay import draw_overlay
+from .pipeline import decode, keep_classes, prepare_rgb
+from .rectify import Rectifier
+
+NODE_NAME = "perspectivenet"
+#: How long the worker waits for a CameraInfo (or Imu) that has not arrived yet before
+#: skipping a frame: image and CameraInfo travel on separate topics and race.
+INPUT_GRACE_S = 0.25
+#: Output QoS: reliable, so a replay waiting for each frame's markers receives every one.
+OUTPUT_DEPTH = 5
+_POLL_S = 0.1
+
+
+def input_qos(reliability: str) -> QoSProfile:
+    """Sensor-data style input QoS: keep the last 1, best effort unless ``reliable``."""
+    policy = ReliabilityPolicy.RELIABLE if reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=policy)
+
+
+class LatestFrame:
+    """A one-slot mailbox: ``put`` overwrites (reporting a drop), ``take`` waits for an item."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._item = None
+        self._closed = False
+
+    def put(self, item) -> bool:
+        """Store ``item``; True if it replaced one nobody took (a dropped frame)."""
+        with self._cond:
+            replaced = self._item is not None
+            self._item = item
+            self._cond.notify_all()
+            return replaced
+
+    def take(self, timeout: float):
+        """The newest item (removing it), or None after ``timeout`` s or once closed."""
+        with self._cond:
+            self._cond.wait_for(lambda: self._item is not None or self._closed, timeout)
+            item, self._item = self._item, None
+            return item
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+
+class DetectorCore:
+    """Parameters, inputs, worker and outputs of one detector node.
+
+    Args:
+        node: the rclpy (or lifecycle) node the entities belong to.
+        predictor: a ready Predictor (tests hand in a small real one); None: loaded from
+            the ``model_path``/``device`` parameters by :meth:`load`.
+        qos: input QoS; None: depth 1 with the ``input_reliability`` parameter.
+    Raises:
+        parameters.ParameterError: an invalid parameter value, naming it.
+    """
+
+    def __init__(self, node: Node, predictor=None, qos: QoSProfile | None = None) -> None:
+        self.node = node
+        self.predictor = predictor
+        self._owns_predictor = predictor is None
+        self._qos = qos
+        self.stats = DetectorStats()
+        self._lock = threading.Lock()  # predictor settings vs. inference
+        self._inputs = threading.Condition()  # latest CameraInfo / Imu
+        self._camera = None  # CameraModel, or the BadInputError of the latest CameraInfo
+        self._imu = None
+        self.camera_infos_received = 0
+        self.imus_received = 0
+        self._rectifier = Rectifier()
+        self._slot = LatestFrame()
+        self._worker: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._subscriptions: list = []
+        self._publishers: list = []
+        self.markers_pub = self.overlay_pub = self.diagnostics_pub = None
+        self._timer = None
+        self._last_warning: dict[str, float] = {}
+        self._waiting_since: float | None = None
+        node.add_on_set_parameters_callback(self._validate_parameters)
+        self.params = parameters.declare(node)
+        node.add_post_set_parameters_callback(self._apply_parameters)
+
+    # --- model -------------------------------------------------------------------------
+    def load(self) -> None:
+        """Load the Predictor from the parameters (unless one was handed in) and apply settings."""
+        if self.predictor is None:
+            self.predictor = load_predictor(self.params)
+        check_class_filter(self.params.class_filter, self.predictor)
+        with self._lock:
+            apply_settings(self.predictor, self.params)
+
+    def release(self) -> None:
+        """Drop the Predictor this core loaded (a handed-in one stays for the next configure)."""
+        if self._owns_predictor:
+            self.predictor = None
+        self._rectifier = Rectifier()
+
+    # --- outputs -----------------------------------------------------------------------
+    def open_outputs(self, create_publisher=None) -> None:
+        """Create ``~/markers``, ``~/overlay``, ``/diagnostics`` (with ``create_publisher``) and the timer."""
+        create = create_publisher or self.node.create_publisher
+        self.markers_pub = create(MarkerArray, "~/markers", OUTPUT_DEPTH)
+        self.overlay_pub = create(Image, "~/overlay", OUTPUT_DEPTH)
+        self.diagnostics_pub = create(DiagnosticArray, "/diagnostics", OUTPUT_DEPTH)
+        self._publishers = [self.markers_pub, self.overlay_pub, self.diagnostics_pub]
+        self._timer = self.node.create_timer(self.params.diagnostics_period_s, self.publish_diagnostics)
+
+    def close_outputs(self, destroy_publisher=None) -> None:
+        destroy = destroy_publisher or self.node.destroy_publisher
+        if self._timer is not None:
+            self.node.destroy_timer(self._timer)
+            self._timer = None
+        for publisher in self._publishers:
+            destroy(publisher)
+        self._publishers = []
+        self.markers_pub = self.overlay_pub = self.diagnostics_pub = None
+
+    def publish_diagnostics(self) -> None:
+        if self.diagnostics_pub is None:
+            return
+        self.diagnostics_pub.publish(diagnostic_array(
+            self.stats.snapshot(), name=f"{self.node.get_fully_qualified_name()}: PerspectiveNet detector",
+            hardware_id=self._device(), model=model_label(self.params, self.predictor), device=self._device(),
+            stamp=self.node.get_clock().now().to_msg()))
+
+    def _device(self) -> str:
+        return str(getattr(self.predictor, "device", self.params.device))
+
+    # --- inputs and worker -------------------------------------------------------------
+    def start(self) -> None:
+        """Subscribe to the inputs and start the inference worker."""
+        qos = self._qos or input_qos(self.params.input_reliability)
+        node = self.node
+        if self.params.compressed:
+            self._subscriptions.append(node.create_subscription(CompressedImage, "image/compressed",
+                                                                self._on_image, qos))
+        else:
+            self._subscriptions.append(node.create_subscription(Image, "image", self._on_image, qos))
+        self._subscriptions.append(node.create_subscription(CameraInfo, "camera_info", self._on_camera_info, qos))
+        self._subscriptions.append(node.create_subscription(Imu, "imu", self._on_imu, qos))
+        self._stop.clear()
+        self._slot = LatestFrame()
+        self._worker = threading.Thread(target=self._run, name="perspectivenet-worker", daemon=True)
+        self._worker.start()
+
+    def stop(self) -> None:
+        """Unsubscribe and stop the worker (after the frame in progress)."""
+        for subscription in self._subscriptions:
+            self.node.destroy_subscription(subscription)
+        self._subscriptions = []
+        self._stop.set()
+        self._slot.close()
+        with self._inputs:
+            self._inputs.notify_all()
+        if self._worker is not None:
+            self._worker.join()
+            self._worker = None
+
+    @property
+    def image_topic(self) -> str:
+        return self._subscriptions[0].topic_name if self._subscriptions else "image"
+
+    def _on_image(self, msg) -> None:
+        self.stats.frame_received(self._slot.put((msg, time.monotonic())))
+
+    def _on_camera_info(self, msg: CameraInfo) -> None:
+        try:
+            camera = camera_from_info(msg)
+        except BadInputError as error:
+            camera = error
+        with self._inputs:
+            self._camera = camera
+            self.camera_infos_received += 1
+            self._inputs.notify_all()
+
+    def _on_imu(self, msg: Imu) -> None:
+        with self._inputs:
+            self._imu = msg
+            self.imus_received += 1
+            self._inputs.notify_all()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            item = self._slot.take(_POLL_S)
+            if item is not None:
+                self._process(*item)
+
+    def _current_inputs(self, width: int, height: int):
+        """The latest CameraInfo (waiting up to INPUT_GRACE_S for one of the image's size) and Imu."""
+        def ready() -> bool:
+            camera = self._camera
+            matches = camera is not None and (isinstance(camera, BadInputError)
+                                              or (camera.width, camera.height) == (width, height))
+            imu_ok = self.params.gravity_source != "imu" or self._imu is not None
+            return (matches and imu_ok) or self._stop.is_set()
+
+        with self._inputs:
+            self._inputs.wait_for(ready, INPUT_GRACE_S)
+            return self._camera, self._imu
+
+    def _process(self, msg, received: float) -> None:
+        params = self.params
+        try:
+            rgb = decode(msg, compressed=params.compressed, max_side=params.max_image_side)
+            camera, imu = self._current_inputs(rgb.shape[1], rgb.shape[0])
+            if isinstance(camera, BadInputError):
+                raise camera
+            frame = prepare_rgb(rgb, camera, imu, params, self._rectifier, stamp_ns(msg.header))
+        except BadInputError as error:
+            self._skip(error.kind, str(error))
+            return
+        self._waiting_since = None
+        start = time.perf_counter()
+        try:
+            with self._lock:
+                detections = self.predictor.predict(frame.rgb, frame.K, pitch=frame.pitch, roll=frame.roll)
+        except (ValueError, RuntimeError) as error:
+            self._skip("inference_error", f"inference failed: {error}")
+            return
+        inference_s = time.perf_counter() - start
+        detections = keep_classes(detections, params.class_filter)
+        self.markers_pub.publish(detections_to_markers(detections, msg.header))
+        if params.overlay == "on" or (params.overlay == "auto" and self.overlay_pub.get_subscription_count() > 0):
+            self.overlay_pub.publish(rgb_to_image(draw_overlay(frame.rgb, detections), msg.header))
+        stamp = msg.header.stamp
+        latency_s = self.node.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
+        self.stats.frame_done(inference_s, time.monotonic() - received, latency_s, len(detections))
+
+    def _skip(self, kind: str, text: str) -> None:
+        self.stats.frame_skipped(kind)
+        if kind == "no_camera_info":
+            now = time.monotonic()
+            self._waiting_since = self._waiting_since or now
+            if now - self._waiting_since < self.params.camera_info_timeout_s:
+                return  # CameraInfo usually follows the first images within moments
+            text = f"no CameraInfo received on 'camera_info' for {now - self._waiting_since:.1f} s"
+        self._warn(kind, f"{text} [image topic {self.image_topic}]")
+
+    def _warn(self, kind: str, text: str) -> None:
+        """One warning per ``kind`` per ``warn_throttle_s`` (rclpy's throttle is per call site)."""
+        now = time.monotonic()
+        if now - self._last_warning.get(kind, -float("inf")) < self.params.warn_throttle_s:
+            return
+        self._last_warning[kind] = now
+        count = self.stats.snapshot()["frames_skipped"].get(kind, 0)
+        self.node.get_logger().warning(f"frame skipped: {text} ({count} '{kind}' skips so far)")
+
+    # --- parameters --------------------------------------------------------------------
+    def _validate_parameters(self, changed) -> SetParametersResult:
+        for parameter in changed:
+            reason = parameters.check(parameter.name, parameter.value)
+            if reason is None and parameter.name == "class_filter" and self.predictor is not None:
+                try:
+                    check_class_filter(list(parameter.value or []), self.predictor)
+                except parameters.ParameterError as error:
+                    reason = str(error)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, changed) -> None:
+        if not hasattr(self, "params"):
+            return  # still declaring
+        self.params = parameters.updated(self.params, changed)
+        if self.predictor is not None:
+            with self._lock:
+                apply_settings(self.predictor, self.params)
+
+
+class DetectorNode(Node):
+    """The detector as a plain node: model loaded, outputs and inputs open on construction.
+
+    Args:
+        predictor: a ready Predictor, or None to load it from the ``model_path`` parameter.
+        qos: input QoS override (default: depth 1, ``input_reliability``).
+        node_name, **kwargs: passed to ``rclpy.node.Node`` (``context``, ``namespace``,
+            ``parameter_overrides``, ``cli_args`` …).
+    """
+
+    def __init__(self, predictor=None, qos: QoSProfile | None = None, *, node_name: str = NODE_NAME,
+                 **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            self.core = DetectorCore(self, predictor, qos)
+            self.core.load()
+        except Exception:
+            super().destroy_node()
+            raise
+        self.core.open_outputs()
+        self.core.start()
+
+    @property
+    def stats(self) -> DetectorStats:
+        return self.core.stats
+
+    def destroy_node(self) -> None:
+        self.core.stop()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``detector``: run the node until SIGINT/SIGTERM."""
+    from .main import run
+
+    return run(DetectorNode, args)

@@ -1,0 +1,58 @@
+"""The node's side of the Predictor: load it from the parameters, push the settings into it.
+
+The node never touches tensors; everything model-related goes through
+``perspectivenet_core.predictor.Predictor``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .params import DetectorParams, ParameterError
+
+
+def resolve_device(device: str) -> str:
+    """``auto`` → ``cuda`` when available, else ``cpu``; ``cuda`` without a GPU is refused."""
+    import torch
+
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ParameterError("parameter 'device' = 'cuda' but no CUDA device is available")
+    return device
+
+
+def load_predictor(params: DetectorParams):
+    """``Predictor.from_checkpoint(model_path or None, device)``; ParameterError naming the problem."""
+    from perspectivenet_core.predictor import Predictor
+
+    path = params.model_path or None
+    device = resolve_device(params.device)
+    try:
+        return Predictor.from_checkpoint(path, device=device)
+    except (OSError, ValueError) as error:  # CheckpointError is a ValueError
+        where = repr(params.model_path) if path else "'' (the shipped default model)"
+        raise ParameterError(f"parameter 'model_path' = {where}: cannot load the model: {error}") from error
+
+
+def apply_settings(predictor, params: DetectorParams) -> None:
+    """Score threshold, NMS IoU, max detections and input short side (0: keep the model's)."""
+    predictor.score_threshold = params.score_threshold
+    predictor.nms_iou = params.nms_iou
+    predictor.max_detections = params.max_detections
+    predictor.input_short_side = params.input_short_side or None
+
+
+def check_class_filter(names: list[str], predictor) -> None:
+    """ParameterError if ``class_filter`` names a class the loaded model does not predict."""
+    known = list(getattr(predictor, "class_names", []))
+    unknown = [name for name in names if name not in known]
+    if unknown:
+        raise ParameterError(f"parameter 'class_filter' names {unknown}, which the model does not predict "
+                             f"(its classes: {', '.join(known)})")
+
+
+def model_label(params: DetectorParams, predictor) -> str:
+    """What ``/diagnostics`` reports as the model: the checkpoint file name."""
+    if params.model_path:
+        return Path(params.model_path).name
+    return "default" if predictor is None else str(getattr(predictor, "checkpoint_path", "default"))

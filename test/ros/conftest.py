@@ -1,0 +1,52 @@
+"""Fixtures of the ROS tests: a tiny real checkpoint and Predictor, a fresh rclpy graph per test."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from ros_harness import RosGraph
+
+#: The SUN RGB-D samples: ../shared/data relative to the repository (CI) or /work/shared (here).
+REPO = Path(__file__).resolve().parents[2]
+SUNRGBD_DIRS = (REPO / ".." / "shared" / "data" / "sunrgbd_samples", Path("/work/shared/data/sunrgbd_samples"))
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A randomly initialised ModelConfig.tiny() (with the camera head) saved as .safetensors."""
+    from perspectivenet_core.categories import CLASSES
+    from perspectivenet_core.engine.checkpoint import save_checkpoint
+    from perspectivenet_core.model.config import ModelConfig
+    from perspectivenet_core.model.perspectivenet import build_model
+
+    torch.manual_seed(0)
+    config = ModelConfig.tiny(camera_head=True)
+    model = build_model(config)
+    path = tmp_path_factory.mktemp("model") / "tiny.safetensors"
+    return save_checkpoint(path, model, config=config, class_names=list(CLASSES),
+                           provenance={"purpose": "test/ros: random weights"})
+
+
+@pytest.fixture(scope="session")
+def predictor(tiny_checkpoint: Path):
+    """The tiny model's Predictor with a zero score threshold, so every frame has detections."""
+    from perspectivenet_core.predictor import Predictor
+
+    return Predictor.from_checkpoint(tiny_checkpoint, score_threshold=0.0, max_detections=20)
+
+
+@pytest.fixture
+def graph():
+    g = RosGraph()
+    yield g
+    g.close()
+
+
+@pytest.fixture(scope="session")
+def sunrgbd_dir() -> Path:
+    for candidate in SUNRGBD_DIRS:
+        if (candidate / "1" / "img.jpg").is_file():
+            return candidate.resolve()
+    pytest.skip(f"SUN RGB-D samples not found at {', '.join(map(str, SUNRGBD_DIRS))}")
