@@ -1,0 +1,205 @@
+"""Scene composition: room themes, furniture groups and what stands on what.
+
+A scene draws a room theme (bedroom, office, living room, bathroom, classroom,
+dining room, or, with ``SynthConfig.mixed_room_prob``, any mix), then places
+*anchor* furniture with its dependents (a desk with its chair, monitor, keyboard,
+lamp; a bed with pillows and night stands; a sofa with pillows and a coffee table;
+a table with chairs), then free-standing and wall objects, until the scene holds
+its drawn number of objects or no more placements succeed.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...categories import CLASSES
+from .camera import Camera
+from .config import SynthConfig
+from .models import build_object
+from .placement import Layout, Placed, Room
+
+#: Room themes: category → relative weight of being drawn as a primary object.
+THEMES: dict[str, dict[str, float]] = {
+    "bedroom": {"bed": 4, "night_stand": 1.5, "dresser": 1.5, "drawer": 1, "lamp": 1, "painting": 1.5, "picture": 1.5,
+                "chair": 1, "desk": 1, "cabinet": 1, "shelf": 0.5, "box": 0.7, "garbage_bin": 0.5, "sofa_chair": 0.5},
+    "office": {"desk": 4, "chair": 2, "bookshelf": 1.2, "shelf": 1, "cabinet": 1.2, "whiteboard": 1, "recycle_bin": 1,
+               "garbage_bin": 1, "box": 1, "cpu": 0.5, "drawer": 0.7, "table": 0.7, "picture": 0.7, "lamp": 0.3},
+    "living": {"sofa": 4, "sofa_chair": 2, "coffee_table": 2, "endtable": 1.5, "lamp": 1.2, "shelf": 1,
+               "bookshelf": 1, "painting": 1.5, "picture": 1, "cabinet": 1, "stool": 0.5, "box": 0.5, "chair": 0.7},
+    "bathroom": {"toilet": 4, "sink": 3, "cabinet": 1.5, "garbage_bin": 1.5, "shelf": 0.7, "drawer": 0.5,
+                 "picture": 0.7, "box": 0.5, "stool": 0.3},
+    "classroom": {"table": 3, "desk": 1.5, "chair": 3, "whiteboard": 2, "recycle_bin": 1, "garbage_bin": 1,
+                  "cabinet": 1, "bookshelf": 1, "stool": 0.7, "box": 0.7, "painting": 0.3},
+    "dining": {"table": 4, "chair": 2.5, "stool": 1, "cabinet": 1.5, "shelf": 1, "sink": 0.8, "garbage_bin": 1,
+               "recycle_bin": 0.7, "lamp": 0.7, "painting": 1, "picture": 1, "box": 0.5, "dresser": 0.5},
+}
+THEME_WEIGHTS: dict[str, float] = {"bedroom": 1.2, "office": 1.3, "living": 1.2, "bathroom": 0.6, "classroom": 0.8,
+                                   "dining": 0.9}
+#: Categories placed with their back against a wall (else: free-standing on the floor).
+AGAINST_WALL = {"bed", "dresser", "bookshelf", "shelf", "cabinet", "toilet", "night_stand", "drawer", "sofa"}
+#: Categories hung on walls.
+ON_WALL = {"picture", "painting", "whiteboard"}
+#: Small objects that may stand on top of furniture, and the furniture that may carry them.
+ON_FURNITURE: dict[str, tuple[str, ...]] = {
+    "desk": ("monitor", "keyboard", "computer", "lamp", "paper", "box"),
+    "table": ("paper", "computer", "box", "lamp", "monitor"),
+    "coffee_table": ("paper", "box"),
+    "endtable": ("lamp", "paper", "box"),
+    "night_stand": ("lamp", "box", "paper"),
+    "dresser": ("lamp", "box", "monitor", "paper"),
+    "cabinet": ("box", "lamp", "monitor", "paper", "sink", "computer"),
+    "drawer": ("lamp", "box", "paper"),
+    "shelf": ("box", "lamp", "paper"),
+    "bookshelf": ("box",),
+    "bed": ("pillow", "pillow", "paper"),
+    "sofa": ("pillow", "pillow"),
+    "sofa_chair": ("pillow",),
+}
+#: Tries per object before giving up on it.
+TRIES = 25
+
+
+class Composer:
+    """Places the objects of one scene (see the module docstring)."""
+
+    def __init__(self, rng: np.random.Generator, camera: Camera, room: Room, config: SynthConfig) -> None:
+        self.rng, self.config = rng, config
+        self.layout = Layout(room, camera)
+        self.target = int(rng.integers(config.num_objects[0], config.num_objects[1] + 1))
+
+    @property
+    def full(self) -> bool:
+        return sum(o.annotate for o in self.layout.objects) >= self.target
+
+    def compose(self) -> list[Placed]:
+        """Fill the room; returns the placed objects (supports before what they carry)."""
+        r = self.rng
+        if r.random() < self.config.mixed_room_prob:
+            weights = {c: 1.0 for c in CLASSES if c not in {"monitor", "keyboard", "computer", "paper", "pillow"}}
+        else:
+            names = list(THEME_WEIGHTS)
+            p = np.array([THEME_WEIGHTS[n] for n in names])
+            weights = THEMES[names[int(r.choice(len(names), p=p / p.sum()))]]
+        cats = list(weights)
+        p = np.array([weights[c] for c in cats], dtype=np.float64)
+        failures = 0
+        while not self.full and failures < 8:
+            cat = cats[int(r.choice(len(cats), p=p / p.sum()))]
+            if self.place_group(cat) < 0:
+                failures += 1
+        return self.layout.objects
+
+    # --- groups ---------------------------------------------------------------------
+    def place_group(self, cat: str) -> int:
+        """Place one primary object of ``cat`` and its dependents; its index or −1."""
+        r = self.rng
+        idx = self.place_primary(cat)
+        if idx < 0:
+            return -1
+        if cat == "desk":
+            self.place_relative("chair", idx, side=-1, face=0.0, prob=0.8)
+            if r.random() < 0.6:
+                m = self.place_on("monitor", idx, u=r.uniform(0.2, 0.8), w=r.uniform(0.7, 1.0), rel_yaw=r.normal(0, 0.1))
+                if m >= 0:
+                    self.place_on("keyboard", idx, u=r.uniform(0.3, 0.7), w=r.uniform(0.0, 0.35), rel_yaw=r.normal(0, 0.08))
+            if r.random() < 0.3:
+                self.place_relative("cpu", idx, side=0, face=0.0, prob=1.0)
+        elif cat == "table":
+            for side in r.permutation(4)[: int(r.integers(1, 5))]:
+                self.place_relative("chair", idx, side=int(side) - 1 if side < 3 else 2, face=0.0, prob=0.85)
+        elif cat == "bed":
+            for s in (-1, 1):
+                self.place_relative("night_stand", idx, side=3 * s, face=0.0, prob=0.45)
+        elif cat == "sofa":
+            self.place_relative("coffee_table", idx, side=-1, face=0.0, prob=0.5)
+            self.place_relative("endtable", idx, side=3 * (1 if r.random() < 0.5 else -1), face=0.0, prob=0.35)
+        for child in ON_FURNITURE.get(cat, ()):
+            if r.random() < 0.5 and not self.full:
+                self.place_on(child, idx, u=r.random(), w=r.random(), rel_yaw=r.normal(0, 0.15))
+        return idx
+
+    def place_primary(self, cat: str) -> int:
+        """A floor, wall-backed or wall-hung object somewhere in the view."""
+        r, lay = self.rng, self.layout
+        room, cam = lay.room, lay.camera
+        model = build_object(cat, r)
+        if cat in ("lamp", "sink") and model.extents[1] < 0.5:  # table lamp / counter basin: needs a carrier
+            return -1
+        for _ in range(TRIES):
+            if cat in ON_WALL or (cat in AGAINST_WALL and r.random() < 0.85):
+                wall, along = lay.wall_point_in_view(r)
+                along += r.normal(0, 0.3)
+                bottom = None
+                if cat in ON_WALL:
+                    lo = 0.75 if cat == "whiteboard" else 0.9
+                    hi = min(1.7, room.floor - room.ceiling - model.extents[1] - 0.15)
+                    if hi < lo:
+                        return -1
+                    bottom = r.uniform(lo, hi)
+                p = lay.against_wall(model, wall, along, bottom)
+            else:
+                half_fov = math.atan2(cam.width / 2, cam.K[0, 0])
+                a = r.uniform(-half_fov, half_fov) * 0.95
+                dist = 1.0 + 4.5 * r.beta(1.8, 2.6)
+                if r.random() < 0.5:
+                    yaw = room.yaw + r.integers(4) * math.pi / 2 + r.normal(0, 0.08)
+                else:
+                    yaw = r.uniform(-math.pi, math.pi)
+                p = lay.on_floor(model, dist * math.sin(a), dist * math.cos(a), float(yaw))
+            idx = lay.try_add(p)
+            if idx >= 0:
+                return idx
+        return -1
+
+    def place_relative(self, cat: str, anchor: int, *, side: int, face: float, prob: float) -> int:
+        """Put ``cat`` on the floor next to ``anchor``.
+
+        ``side``: −1 in front (−z), 1 behind, 0 / 2 to the right / left (±x) — the
+        object's front turned towards the anchor —, or ±3 beside the anchor's back end,
+        facing its way (night stands next to a headboard). ``face`` is added to that yaw.
+        """
+        r, lay = self.rng, self.layout
+        if r.random() > prob or self.full:
+            return -1
+        a = lay.objects[anchor]
+        model = build_object(cat, r)
+        W, _, D = a.model.extents
+        w, _, d = model.extents
+        for _ in range(TRIES // 3):
+            gap = r.uniform(0.02, 0.25)
+            if side == -1:
+                q, yaw = (r.uniform(-W / 3, W / 3), 0.0, -(D / 2 + d / 2 + gap)), math.pi
+            elif side == 1:
+                q, yaw = (r.uniform(-W / 3, W / 3), 0.0, D / 2 + d / 2 + gap), 0.0
+            elif side in (0, 2):
+                s = 1 if side == 0 else -1
+                q, yaw = (s * (W / 2 + d / 2 + gap), 0.0, r.uniform(-D / 4, D / 4)), s * math.pi / 2
+            else:
+                s = 1 if side > 0 else -1
+                q, yaw = (s * (W / 2 + w / 2 + gap), 0.0, D / 2 - d / 2), 0.0
+            if cat == "cpu":
+                q, yaw = (r.choice([-1, 1]) * (W / 2 + w / 2 + gap), 0.0, r.uniform(-D / 4, D / 4)), 0.0
+            x, _, z = a.to_level(np.asarray(q, dtype=np.float64))
+            p = lay.on_floor(model, float(x), float(z), float(a.yaw + yaw + face + r.normal(0, 0.1)))
+            idx = lay.try_add(p)
+            if idx >= 0:
+                return idx
+        return -1
+
+    def place_on(self, cat: str, parent: int, *, u: float, w: float, rel_yaw: float) -> int:
+        """Put ``cat`` on the support surface of ``parent`` near relative position (u, w)."""
+        r, lay = self.rng, self.layout
+        if self.full:
+            return -1
+        model = build_object(cat, r)
+        if cat in ("lamp", "sink") and model.extents[1] > 1.0:
+            return -1
+        for k in range(TRIES // 3):
+            p = lay.on_top(model, parent, u if k == 0 else r.random(), w if k == 0 else r.random(), rel_yaw)
+            if p is None:
+                return -1
+            idx = lay.try_add(p, need_view=False)
+            if idx >= 0:
+                return idx
+        return -1

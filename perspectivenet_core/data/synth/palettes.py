@@ -1,0 +1,50 @@
+"""Materials and colour palettes shared between classes.
+
+Palettes overlap on purpose (a wooden chair, table and shelf share the wood
+palette; fabric is shared by sofas, beds, pillows and chairs), so that the classes
+are told apart by shape and context rather than by colour.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+# Material ids: the texture function applied to a surface (see textures.py).
+PLAIN, WOOD, FABRIC, METAL, PLASTIC, PAPER, SCREEN, PHOTO, PAINT, BOOKS, CERAMIC, BOARD, CARDBOARD, KEYS = range(14)
+# Room surfaces.
+WALL, FLOOR_TILES, FLOOR_PARQUET, FLOOR_CARPET, CEILING = range(14, 19)
+NUM_MATERIALS = 19
+
+#: Base colours (linear-ish RGB in [0, 1]) per palette name.
+PALETTES: dict[str, tuple[tuple[float, float, float], ...]] = {
+    "wood": ((0.72, 0.55, 0.36), (0.42, 0.27, 0.16), (0.56, 0.32, 0.20), (0.82, 0.67, 0.47),
+             (0.88, 0.86, 0.82), (0.20, 0.18, 0.16), (0.60, 0.58, 0.55), (0.65, 0.45, 0.28)),
+    "fabric": ((0.55, 0.55, 0.57), (0.78, 0.72, 0.62), (0.20, 0.26, 0.42), (0.25, 0.38, 0.30),
+               (0.60, 0.20, 0.18), (0.42, 0.30, 0.22), (0.88, 0.85, 0.78), (0.20, 0.45, 0.50),
+               (0.25, 0.25, 0.27), (0.70, 0.55, 0.35)),
+    "bedding": ((0.93, 0.93, 0.92), (0.85, 0.88, 0.93), (0.90, 0.84, 0.75), (0.65, 0.70, 0.78),
+                (0.80, 0.60, 0.60), (0.55, 0.55, 0.57), (0.70, 0.78, 0.68)),
+    "metal": ((0.75, 0.76, 0.78), (0.15, 0.15, 0.16), (0.40, 0.41, 0.43), (0.90, 0.90, 0.90), (0.70, 0.58, 0.35)),
+    "plastic": ((0.92, 0.92, 0.90), (0.12, 0.12, 0.13), (0.50, 0.50, 0.52), (0.20, 0.40, 0.70),
+                (0.25, 0.55, 0.30), (0.82, 0.78, 0.68), (0.70, 0.25, 0.20)),
+    "dark": ((0.08, 0.08, 0.09), (0.15, 0.15, 0.16), (0.30, 0.30, 0.32), (0.85, 0.85, 0.85)),
+    "ceramic": ((0.95, 0.95, 0.94), (0.90, 0.90, 0.88), (0.85, 0.87, 0.90)),
+    "paper": ((0.96, 0.96, 0.94), (0.93, 0.92, 0.86), (0.95, 0.93, 0.80), (0.85, 0.90, 0.95)),
+    "cardboard": ((0.66, 0.50, 0.33), (0.72, 0.58, 0.40), (0.58, 0.44, 0.30), (0.90, 0.88, 0.84)),
+    "lampshade": ((0.95, 0.92, 0.82), (0.90, 0.88, 0.85), (0.80, 0.70, 0.55), (0.30, 0.30, 0.32), (0.75, 0.82, 0.80)),
+    "frame": ((0.10, 0.10, 0.10), (0.75, 0.76, 0.78), (0.55, 0.40, 0.20), (0.92, 0.92, 0.90), (0.70, 0.55, 0.25)),
+    "bin": ((0.20, 0.40, 0.70), (0.25, 0.55, 0.30), (0.50, 0.50, 0.52), (0.12, 0.12, 0.13), (0.92, 0.92, 0.90),
+            (0.75, 0.76, 0.78)),
+    "wall": ((0.92, 0.91, 0.88), (0.88, 0.86, 0.80), (0.80, 0.84, 0.86), (0.85, 0.80, 0.72), (0.75, 0.78, 0.72),
+             (0.95, 0.95, 0.95), (0.70, 0.70, 0.72), (0.86, 0.76, 0.70)),
+    "floor_wood": ((0.62, 0.45, 0.28), (0.45, 0.30, 0.18), (0.75, 0.62, 0.45), (0.55, 0.50, 0.45)),
+    "floor_tiles": ((0.85, 0.84, 0.80), (0.60, 0.60, 0.60), (0.75, 0.70, 0.62), (0.35, 0.35, 0.36)),
+    "carpet": ((0.45, 0.45, 0.48), (0.55, 0.45, 0.35), (0.30, 0.35, 0.45), (0.65, 0.60, 0.52), (0.40, 0.28, 0.25)),
+}
+
+
+def pick_colour(rng: np.random.Generator, palette: str, jitter: float = 0.06) -> np.ndarray:
+    """One colour (3,) float32 from ``palette``, with a small per-object brightness/tint jitter."""
+    colours = PALETTES[palette]
+    base = np.asarray(colours[int(rng.integers(len(colours)))], dtype=np.float64)
+    scale = 1.0 + rng.uniform(-jitter, jitter) + rng.uniform(-jitter / 2, jitter / 2, 3)
+    return np.clip(base * scale, 0.0, 1.0).astype(np.float32)

@@ -1,0 +1,85 @@
+"""Objects built from parts: boxes in the object's frame, all yawed with the object.
+
+Convention: the object frame has x to the object's right, y down (as L) and z to
+its back; the *front* of an object (a chair's seat edge, a shelf's open side, a
+monitor's screen) faces −z, so at yaw 0 it faces a camera looking along +z.
+Authoring uses heights above the floor (``h``, up); :meth:`PartBuilder.finish`
+converts to y-down coordinates centred on the tight hull of the parts, so the
+object's Box3D is ``(hull centre in L, hull extents, yaw)``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .palettes import pick_colour
+
+
+@dataclass
+class ObjectModel:
+    """An object's parts, materials and support surfaces, in its own (hull-centred) frame."""
+
+    category: str
+    parts: np.ndarray  # (P, 6) float64: centre (x, y, z) and full size (sx, sy, sz), object frame
+    materials: np.ndarray  # (P,) int32 material ids (palettes.py)
+    colours: np.ndarray  # (P, 3) float32 base colours in [0, 1]
+    phases: np.ndarray  # (P,) float32 per-part texture phase
+    extents: np.ndarray  # (3,) float64 (dx, dy, dz): the tight hull of the parts
+    # Horizontal surfaces other objects may rest on: (x0, x1, z0, z1, y) in the object frame.
+    supports: list[tuple[float, float, float, float, float]] = field(default_factory=list)
+
+
+class PartBuilder:
+    """Collects boxes given as ``x0..x1`` (right), ``h0..h1`` (height above floor), ``z0..z1`` (back)."""
+
+    def __init__(self, category: str, rng: np.random.Generator) -> None:
+        self.category = category
+        self.rng = rng
+        self._boxes: list[tuple[float, ...]] = []
+        self._mats: list[int] = []
+        self._cols: list[np.ndarray] = []
+        self._supports: list[tuple[float, ...]] = []
+        self._slots: dict[str, tuple[int, np.ndarray]] = {}
+
+    def slot(self, name: str, material: int, palette: str) -> str:
+        """Define a named surface (material + one colour drawn from ``palette``) shared by parts."""
+        self._slots[name] = (material, pick_colour(self.rng, palette))
+        return name
+
+    def box(self, x0: float, x1: float, h0: float, h1: float, z0: float, z1: float, slot: str) -> None:
+        """Add one part spanning the given ranges, with the surface of ``slot``."""
+        material, colour = self._slots[slot]
+        self._boxes.append((min(x0, x1), max(x0, x1), min(h0, h1), max(h0, h1), min(z0, z1), max(z0, z1)))
+        self._mats.append(material)
+        self._cols.append(colour)
+
+    def support(self, x0: float, x1: float, z0: float, z1: float, h: float) -> None:
+        """Declare a horizontal surface at height ``h`` where other objects may rest."""
+        self._supports.append((x0, x1, z0, z1, h))
+
+    def legs(self, x: float, z: float, h0: float, h1: float, t: float, slot: str,
+             inset: float = 0.0) -> None:
+        """Four square legs of side ``t`` under the rectangle ``[−x, x] × [−z, z]``."""
+        for sx in (-1, 1):
+            for sz in (-1, 1):
+                cx, cz = sx * (x - inset - t / 2), sz * (z - inset - t / 2)
+                self.box(cx - t / 2, cx + t / 2, h0, h1, cz - t / 2, cz + t / 2, slot)
+
+    def finish(self) -> ObjectModel:
+        """Parts centred on their tight hull, y down."""
+        b = np.asarray(self._boxes, dtype=np.float64)
+        lo = np.stack([b[:, 0], -b[:, 3], b[:, 4]], 1)  # y = −h
+        hi = np.stack([b[:, 1], -b[:, 2], b[:, 5]], 1)
+        hull_lo, hull_hi = lo.min(0), hi.max(0)
+        centre = (hull_lo + hull_hi) / 2
+        parts = np.concatenate([(lo + hi) / 2 - centre, hi - lo], 1)
+        supports = [(x0 - centre[0], x1 - centre[0], z0 - centre[2], z1 - centre[2], -h - centre[1])
+                    for x0, x1, z0, z1, h in self._supports]
+        n = len(self._boxes)
+        return ObjectModel(
+            category=self.category, parts=parts, materials=np.asarray(self._mats, dtype=np.int32),
+            colours=np.stack(self._cols).astype(np.float32),
+            phases=self.rng.uniform(0.0, 100.0, n).astype(np.float32),
+            extents=hull_hi - hull_lo, supports=supports,
+        )

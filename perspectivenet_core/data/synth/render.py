@@ -1,0 +1,163 @@
+"""Ray casting of the room and the object parts: depth, part ids, instance mask, RGB.
+
+Convention: rays start at the camera centre (origin of L) with directions
+``d = R_clᵀ K⁻¹ (u, v, 1)`` per pixel centre, so a hit at ray parameter t has
+depth t along C's z. Each part is intersected with the slab test, restricted to
+the screen rectangle of its projected corners; a z-buffer keeps the nearest hit.
+The room (an axis-aligned box in room coordinates) is what every ray hits last.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import palettes as P
+from .camera import Camera
+from .placement import Placed, Room
+from .textures import EMISSIVE, TEXTURES
+
+#: Parts with a corner closer to the image plane than this (metres) are cast over the whole image.
+NEAR = 0.05
+
+
+@dataclass
+class PartTable:
+    """All parts of a scene in L, flattened: one row per part."""
+
+    centre: np.ndarray  # (P, 3) float64
+    half: np.ndarray  # (P, 3) float64 half sizes
+    yaw: np.ndarray  # (P,) float64
+    owner: np.ndarray  # (P,) int64 index into the placed objects
+    material: np.ndarray  # (P,) int32
+    colour: np.ndarray  # (P, 3) float32
+    phase: np.ndarray  # (P,) float32
+
+    @staticmethod
+    def from_objects(objects: list[Placed]) -> "PartTable":
+        cs, hs, ys, ow, ms, cols, ph = [], [], [], [], [], [], []
+        for i, o in enumerate(objects):
+            parts = o.model.parts
+            cs.append(o.to_level(parts[:, :3]))
+            hs.append(parts[:, 3:] / 2)
+            ys.append(np.full(len(parts), o.yaw))
+            ow.append(np.full(len(parts), i))
+            ms.append(o.model.materials)
+            cols.append(o.model.colours)
+            ph.append(o.model.phases)
+        cat = np.concatenate
+        return PartTable(cat(cs), cat(hs), cat(ys), cat(ow), cat(ms), cat(cols), cat(ph))
+
+
+@dataclass
+class RoomLook:
+    """Surface colours and materials of a room: walls (left, right, back, front), floor, ceiling."""
+
+    colours: np.ndarray  # (6, 3) float32
+    materials: tuple[int, ...]  # 6 material ids
+    phase: float
+
+
+@dataclass
+class Raycast:
+    """What each pixel sees."""
+
+    depth: np.ndarray  # (H, W) float32, metres along C's z
+    part: np.ndarray  # (H, W) int32, part index or −1 (room)
+    face: np.ndarray  # (H, W) int8 room face (0..3 walls, 4 floor, 5 ceiling) where part == −1
+    unoccluded: np.ndarray  # (num_objects,) int64: in-image pixels of each object rendered alone
+
+
+def _part_corners(t: PartTable) -> np.ndarray:
+    """(P, 8, 3) corners of each part in L."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
+    local = signs[None] * t.half[:, None, :]
+    c, s = np.cos(t.yaw)[:, None], np.sin(t.yaw)[:, None]
+    x = c * local[..., 0] + s * local[..., 2]
+    z = -s * local[..., 0] + c * local[..., 2]
+    return t.centre[:, None, :] + np.stack([x, local[..., 1], z], -1)
+
+
+def screen_rects(t: PartTable, cam: Camera) -> np.ndarray:
+    """(P, 4) int pixel rectangles ``(u0, v0, u1, v1)`` (end-exclusive) covering each part; may be empty."""
+    corners = _part_corners(t) @ cam.R.T  # in C
+    z = corners[..., 2]
+    p = corners @ cam.K.T
+    uv = p[..., :2] / np.maximum(z, NEAR)[..., None]
+    lo = np.floor(uv.min(1)).astype(np.int64) - 1
+    hi = np.ceil(uv.max(1)).astype(np.int64) + 2
+    behind = z.min(1) < NEAR
+    lo[behind] = 0
+    hi[behind] = (cam.width, cam.height)
+    lo = np.clip(lo, 0, [cam.width, cam.height])
+    hi = np.clip(hi, 0, [cam.width, cam.height])
+    return np.concatenate([lo, hi], 1)
+
+
+def cast_room(d: np.ndarray, room: Room) -> tuple[np.ndarray, np.ndarray]:
+    """Exit distance of each ray from the room box, and the face it leaves through."""
+    c, s = math.cos(room.yaw), math.sin(room.yaw)
+    rx = c * d[0] - s * d[2]
+    rz = s * d[0] + c * d[2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(rx > 0, np.float32(room.x1) / rx, np.float32(room.x0) / rx)
+        ty = np.where(d[1] > 0, np.float32(room.floor) / d[1], np.float32(room.ceiling) / d[1])
+        tz = np.where(rz > 0, np.float32(room.z1) / rz, np.float32(room.z0) / rz)
+    tx[~np.isfinite(tx) | (tx <= 0)] = np.inf
+    ty[~np.isfinite(ty) | (ty <= 0)] = np.inf
+    tz[~np.isfinite(tz) | (tz <= 0)] = np.inf
+    face = np.where(rx > 0, 1, 0).astype(np.int8)
+    t = tx
+    sel = ty < t
+    face[sel] = np.where(d[1] > 0, 4, 5)[sel]
+    t = np.minimum(t, ty)
+    sel = tz < t
+    face[sel] = np.where(rz > 0, 3, 2)[sel]
+    t = np.minimum(t, tz)
+    return t.astype(np.float32), face
+
+
+def cast(cam: Camera, room: Room, table: PartTable, num_objects: int, d: np.ndarray) -> Raycast:
+    """Z-buffered ray cast of all parts in front of the room; counts each object's unoccluded pixels."""
+    depth, face = cast_room(d, room)
+    part = np.full(depth.shape, -1, dtype=np.int32)
+    rects = screen_rects(table, cam)
+    cos, sin = np.cos(table.yaw), np.sin(table.yaw)
+    # Per-object union rectangle, to accumulate the object's unoccluded coverage.
+    orect = np.zeros((num_objects, 4), dtype=np.int64)
+    orect[:, :2] = (cam.width, cam.height)
+    for k in range(len(rects)):
+        o = table.owner[k]
+        orect[o, :2] = np.minimum(orect[o, :2], rects[k, :2])
+        orect[o, 2:] = np.maximum(orect[o, 2:], rects[k, 2:])
+    cover = [np.zeros((max(r[3] - r[1], 0), max(r[2] - r[0], 0)), dtype=bool) for r in orect]
+    for k, (u0, v0, u1, v1) in enumerate(rects):
+        if u1 <= u0 or v1 <= v0:
+            continue
+        c, s = np.float32(cos[k]), np.float32(sin[k])
+        dx, dy, dz = d[0, v0:v1, u0:u1], d[1, v0:v1, u0:u1], d[2, v0:v1, u0:u1]
+        cx, cy, cz = table.centre[k]
+        o_loc = (-(cos[k] * cx - sin[k] * cz), -cy, -(sin[k] * cx + cos[k] * cz))
+        dirs = (c * dx - s * dz, dy, s * dx + c * dz)
+        tn = tf = None
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for a in range(3):
+                inv = np.float32(1.0) / dirs[a]
+                t1 = (np.float32(-table.half[k, a] - o_loc[a])) * inv
+                t2 = (np.float32(table.half[k, a] - o_loc[a])) * inv
+                lo, hi = np.minimum(t1, t2), np.maximum(t1, t2)
+                tn = lo if tn is None else np.maximum(tn, lo)
+                tf = hi if tf is None else np.minimum(tf, hi)
+        hit = (tn <= tf) & (tn > 0)
+        if not hit.any():
+            continue
+        o = table.owner[k]
+        ou0, ov0 = orect[o, 0], orect[o, 1]
+        cover[o][v0 - ov0:v1 - ov0, u0 - ou0:u1 - ou0] |= hit
+        zb = depth[v0:v1, u0:u1]
+        closer = hit & (tn < zb)
+        zb[closer] = tn[closer]
+        part[v0:v1, u0:u1][closer] = k
+    unoccluded = np.array([int(cv.sum()) for cv in cover], dtype=np.int64)
+    return Raycast(depth, part, face, unoccluded)

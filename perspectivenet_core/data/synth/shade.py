@@ -1,0 +1,197 @@
+"""Shading: face normals, procedural albedo, ambient + directional + ceiling point light, contact shadows.
+
+Convention: normals are unit vectors in L pointing out of the surface towards the
+camera side; light directions point from the surface to the light. Colours are
+linear in [0, 1] until :func:`to_uint8` applies the display gamma.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .placement import Placed, Room
+from .render import PartTable, Raycast, RoomLook
+from .textures import EMISSIVE, TEXTURES
+
+#: Width (metres) of the soft contact shadow around floor objects, and its darkest factor.
+SHADOW_WIDTH, SHADOW_DARK = 0.25, 0.55
+#: Room face (RoomLook order: walls left, right, back, front, floor, ceiling) of each face code
+#: ``2·axis + (coordinate > 0)`` in room coordinates (y down: +y is the floor).
+ROOM_FACE_OF_CODE = (0, 1, 5, 4, 2, 3)
+#: Display gamma 2 (a square root: much cheaper than a power or a lookup, and close to sRGB's 2.2).
+
+
+@dataclass
+class Lights:
+    """Ambient level, a directional light and a point light near the ceiling."""
+
+    ambient: float
+    sun_dir: np.ndarray  # (3,) unit, towards the light, in L
+    sun: float
+    lamp_pos: np.ndarray  # (3,) in L
+    lamp: float
+    colour: np.ndarray  # (3,) light tint
+
+    @staticmethod
+    def sample(rng: np.random.Generator, room: Room) -> "Lights":
+        az = rng.uniform(-math.pi, math.pi)
+        el = rng.uniform(0.5, 1.2)
+        sun_dir = np.array([math.cos(el) * math.sin(az), -math.sin(el), math.cos(el) * math.cos(az)], dtype=np.float32)
+        lamp_pos = np.array([rng.uniform(-1.5, 1.5), room.ceiling + 0.3, rng.uniform(1.0, 4.0)], dtype=np.float32)
+        tint = np.array([1.0, rng.uniform(0.93, 1.0), rng.uniform(0.82, 1.0)], dtype=np.float32)
+        return Lights(float(rng.uniform(0.22, 0.38)), sun_dir, float(rng.uniform(0.45, 0.75)), lamp_pos,
+                      float(rng.uniform(0.2, 0.5)), tint)
+
+
+@dataclass
+class SurfaceTable:
+    """Every surface of the scene: the parts, then the room as one more (inside-out) box.
+
+    Per surface ``k``: centre (3, S), yaw cos/sin, reciprocal half sizes, phase; per
+    face code ``6k + 2·axis + (local coordinate > 0)``: normal in L, material, colour.
+    """
+
+    centre: np.ndarray  # (3, S) float32, L
+    cos: np.ndarray  # (S,) float32
+    sin: np.ndarray
+    inv_half: np.ndarray  # (3, S) float32
+    size: np.ndarray  # (3, S) float32 full sizes
+    phase: np.ndarray  # (S,) float32
+    normal: np.ndarray  # (3, 6S) float32
+    material: np.ndarray  # (6S,) int32
+    colour: np.ndarray  # (3, 6S) float32
+
+    @staticmethod
+    def build(table: PartTable, room: Room, look: RoomLook) -> "SurfaceTable":
+        rc = room.from_room((room.x0 + room.x1) / 2, (room.z0 + room.z1) / 2)
+        centre = np.vstack([table.centre, [[rc[0], (room.floor + room.ceiling) / 2, rc[1]]]])
+        half = np.vstack([table.half, [[(room.x1 - room.x0) / 2, (room.floor - room.ceiling) / 2,
+                                        (room.z1 - room.z0) / 2]]])
+        yaw = np.append(table.yaw, room.yaw)
+        n = len(yaw)
+        codes = np.arange(6)
+        local = np.zeros((6, 3))
+        local[codes, codes // 2] = np.where(codes % 2 == 1, 1.0, -1.0)  # outward normal of each face code
+        c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        nx = c * local[None, :, 0] + s * local[None, :, 2]
+        nz = -s * local[None, :, 0] + c * local[None, :, 2]
+        normal = np.stack([nx, np.broadcast_to(local[None, :, 1], nx.shape), nz])  # (3, S, 6)
+        normal[:, -1] *= -1  # the room is seen from inside
+        material = np.repeat(np.append(table.material, 0), 6)
+        colour = np.repeat(np.vstack([table.colour, np.zeros((1, 3), np.float32)]), 6, axis=0)
+        faces = list(ROOM_FACE_OF_CODE)
+        material[-6:] = np.asarray(look.materials)[faces]
+        colour[-6:] = look.colours[faces]
+        f32 = np.float32
+        return SurfaceTable(
+            centre=centre.T.astype(f32), cos=np.cos(yaw).astype(f32), sin=np.sin(yaw).astype(f32),
+            inv_half=(1.0 / np.maximum(half, 1e-4)).T.astype(f32), size=(2 * half).T.astype(f32),
+            phase=np.append(table.phase, look.phase).astype(f32), normal=normal.reshape(3, n * 6).astype(f32),
+            material=material.astype(np.int32), colour=colour.T.astype(f32).copy(),
+        )
+
+
+def _rows(table: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``table[:, idx]`` for a (C, M) table, gathered row by row (much faster than 2D fancy indexing)."""
+    return np.stack([np.take(row, idx) for row in table])
+
+
+def _albedo(materials: np.ndarray, base: np.ndarray, q: np.ndarray, axis: np.ndarray, size: np.ndarray,
+            phase: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Textured albedo (3, N) and an emissive mask (N,) for pixels of mixed materials.
+
+    Pixels are sorted by material once (radix sort of int8 ids), textured slice by
+    slice, and put back in place with the inverse permutation.
+    """
+    order = np.argsort(materials.astype(np.int8), kind="stable")
+    sorted_m = materials[order]
+    base, q, size = _rows(base, order), _rows(q, order), _rows(size, order)
+    axis, phase = axis[order], phase[order]
+    out = np.empty_like(base)
+    emissive = np.zeros(len(order), dtype=bool)
+    bounds = np.flatnonzero(np.r_[True, sorted_m[1:] != sorted_m[:-1], True])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        m = int(sorted_m[a])
+        out[:, a:b] = TEXTURES[m](base[:, a:b], q[:, a:b], axis[a:b], size[:, a:b], phase[a:b])
+        emissive[a:b] = m in EMISSIVE
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(len(order))
+    return _rows(out, inverse), emissive[inverse]
+
+
+def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], room: Room, look: RoomLook,
+          lights: Lights) -> np.ndarray:
+    """Linear RGB image (3, H, W) float32."""
+    H, W = ray.depth.shape
+    st = SurfaceTable.build(table, room, look)
+    p = (d * ray.depth[None]).reshape(3, H * W)  # hit points in L
+    k = ray.part.ravel().copy()
+    k[k < 0] = len(st.cos) - 1
+    cy, sy = np.take(st.cos, k), np.take(st.sin, k)
+    c = _rows(st.centre, k)
+    rx, ry, rz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+    q = np.stack([cy * rx - sy * rz, ry, sy * rx + cy * rz])  # local coordinates
+    ratio = np.abs(q) * _rows(st.inv_half, k)
+    x_or_y = ratio[0] >= ratio[1]
+    axis = (~x_or_y).astype(np.int64)
+    axis[np.maximum(ratio[0], ratio[1]) < ratio[2]] = 2
+    code = 6 * k + 2 * axis + (np.choose(axis, (q[0], q[1], q[2])) > 0)
+    normal = _rows(st.normal, code)
+    albedo, emissive = _albedo(np.take(st.material, code), _rows(st.colour, code), q, axis, _rows(st.size, k),
+                               np.take(st.phase, k))
+    # Lighting: hemispheric ambient, directional sun, ceiling point light with soft falloff.
+    light = lights.ambient * (0.85 - 0.15 * normal[1])
+    light += lights.sun * np.maximum(lights.sun_dir @ normal, 0.0)
+    to_lamp = lights.lamp_pos[:, None] - p
+    dist2 = np.einsum("ij,ij->j", to_lamp, to_lamp)
+    cos_lamp = np.maximum(np.einsum("ij,ij->j", normal, to_lamp), 0.0)
+    light += (2.0 * lights.lamp) * cos_lamp / np.sqrt(dist2 + 1e-6) / (1.0 + dist2 / 9.0)
+    light *= _contact_shadows(ray, p, objects, room)
+    rgb = albedo * (light[None] * lights.colour[:, None])
+    if emissive.any():
+        rgb[:, emissive] = albedo[:, emissive] * 0.85 + rgb[:, emissive] * 0.15
+    return rgb.reshape(3, H, W)
+
+
+def _contact_shadows(ray: Raycast, p: np.ndarray, objects: list[Placed], room: Room) -> np.ndarray:
+    """(N,) factor ≤ 1 darkening the floor under and around objects standing on it."""
+    H, W = ray.depth.shape
+    out = np.ones(H * W, dtype=np.float32)
+    floor = (ray.part.ravel() < 0) & (ray.face.ravel() == 4)
+    idx = np.flatnonzero(floor)
+    if not len(idx):
+        return out
+    fpx, fpz = p[0, idx], p[2, idx]
+    for o in objects:
+        bottom = o.centre[1] + o.model.extents[1] / 2
+        if abs(bottom - room.floor) > 0.02:
+            continue
+        a, b = o.model.extents[0] / 2, o.model.extents[2] / 2
+        rel_x, rel_z = fpx - o.centre[0], fpz - o.centre[2]
+        near = (np.abs(rel_x) < a + b + SHADOW_WIDTH) & (np.abs(rel_z) < a + b + SHADOW_WIDTH)
+        if not near.any():
+            continue
+        sel = np.flatnonzero(near)
+        c, s = math.cos(o.yaw), math.sin(o.yaw)
+        lx = c * rel_x[sel] - s * rel_z[sel]
+        lz = s * rel_x[sel] + c * rel_z[sel]
+        dist = np.maximum(np.abs(lx) - a, np.abs(lz) - b)
+        f = SHADOW_DARK + (1 - SHADOW_DARK) * np.clip(dist / SHADOW_WIDTH, 0.0, 1.0)
+        out[idx[sel]] = np.minimum(out[idx[sel]], f)
+    return out
+
+
+def to_uint8(rgb: np.ndarray, rng: np.random.Generator, *, exposure: float, noise_std: float,
+             blur_sigma: float) -> np.ndarray:
+    """Exposure, optional blur, display gamma, sensor noise and quantisation: (3, H, W) linear → (H, W, 3) uint8."""
+    import cv2
+
+    img = np.sqrt(np.clip(rgb * np.float32(exposure), 0.0, 1.0))
+    img = cv2.merge([img[0], img[1], img[2]]) * np.float32(255.0)
+    if blur_sigma > 0:
+        img = cv2.GaussianBlur(img, (0, 0), blur_sigma)
+    if noise_std > 0:
+        img = img + rng.standard_normal(img.shape, dtype=np.float32) * np.float32(noise_std)
+    return np.clip(img + 0.5, 0, 255).astype(np.uint8)

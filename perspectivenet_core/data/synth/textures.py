@@ -1,0 +1,172 @@
+"""Procedural textures: cheap functions of a surface point in its part's (or the room's) frame.
+
+Every function takes flat, channel-first arrays over the pixels of one material:
+``base`` (3, N) colours, ``q`` (3, N) hit points in the part frame (metres, centred
+on the part; the room counts as one part), ``axis`` (N,) the index of the face
+normal's axis in that frame, ``size`` (3, N) the part's full size and ``phase`` (N,)
+a per-part random number, and returns the albedo (3, N) float32. Patterns use sines and a sine hash; no
+random state, so textures are deterministic given the scene.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import palettes as P
+
+
+def _hash(x: np.ndarray) -> np.ndarray:
+    """Pseudo-random value in [0, 1) per input value (classic sine hash)."""
+    h = np.sin(x * np.float32(12.9898)) * np.float32(43758.5453)
+    return h - np.floor(h)
+
+
+def _along_longest(q: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Coordinate of each point along its part's longest axis."""
+    longest = np.argmax(size, axis=0)
+    return np.choose(longest, (q[0], q[1], q[2]))
+
+
+def _face_uv(q: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two in-face coordinates of each point: (y, z), (x, z) or (x, y) for faces normal to x, y, z."""
+    u = np.where(axis == 0, q[2], q[0])
+    v = np.where(axis == 1, q[2], q[1])
+    return u, v
+
+
+def wood(base, q, axis, size, phase):
+    """Grain stripes along the part's longest axis, warped by a slow sine."""
+    g = _along_longest(q, size)
+    across = q.sum(0) - g
+    rings = np.sin((across * 45.0 + 2.5 * np.sin(g * 3.1 + phase) + phase) * 2.0)
+    fine = np.sin(across * 260.0 + g * 4.0)
+    mod = 0.9 + 0.08 * rings + 0.03 * fine
+    return base * mod[None]
+
+
+def fabric(base, q, axis, size, phase):
+    """Fine weave and soft low-frequency shading."""
+    u, v = _face_uv(q, axis)
+    weave = np.sin(u * 700.0) * np.sin(v * 700.0)
+    slow = np.sin(u * 6.0 + phase) * np.sin(v * 5.0 + phase * 0.7)
+    return base * (0.94 + 0.035 * weave + 0.05 * slow)[None]
+
+
+def metal(base, q, axis, size, phase):
+    """Brushed: faint streaks along the longest axis."""
+    g = _along_longest(q, size)
+    across = q.sum(0) - g
+    return base * (0.95 + 0.05 * np.sin(across * 900.0 + phase))[None]
+
+
+def paper(base, q, axis, size, phase):
+    """Lines of text on the large faces."""
+    u, v = _face_uv(q, axis)
+    line = (np.sin(v * 190.0 + phase) > 0.55) & (np.sin(u * 45.0 + phase * 3.0) > -0.6)
+    margin = (np.abs(u) < size[0] * 0.38) & (np.abs(v) < np.maximum(size[1], size[2]) * 0.4)
+    return base * np.where(line & margin & (axis != 0), 0.55, 1.0)[None].astype(np.float32)
+
+
+def screen(base, q, axis, size, phase):
+    """Dark glass; half the screens show a bright desktop with windows."""
+    u, v = _face_uv(q, axis)
+    on = (phase % 2.0) > 1.0
+    desk = np.stack([0.25 + 0.2 * np.sin(u * 3 + phase), 0.4 + 0.1 * np.sin(v * 4), 0.7 + 0.1 * np.sin(phase)])
+    win = (np.sin(u * 9.0 + phase) > 0.2) & (np.sin(v * 7.0 + phase * 1.3) > 0.1)
+    desk = np.where(win[None], np.float32(0.92), desk)
+    return np.where(on[None], desk, base * 0.6).astype(np.float32)
+
+
+def photo(base, q, axis, size, phase):
+    """A blocky photograph: random colours on a coarse grid with a horizon-like gradient."""
+    u, v = _face_uv(q, axis)
+    cu, cv = np.floor(u * 12.0), np.floor(v * 12.0)
+    cols = np.stack([_hash(cu * 7.1 + cv * 3.3 + phase + k) for k in (0.0, 1.7, 3.9)])
+    grad = (0.5 + 0.5 * np.sin(v * 4.0 + phase))[None]
+    tint = np.stack([0.6 + 0.3 * np.sin(phase + k) for k in (0, 2, 4)])
+    return (0.35 * cols + 0.65 * grad * tint).astype(np.float32)
+
+
+def paint(base, q, axis, size, phase):
+    """A painting: smooth colour fields mixed from three sinusoids per channel."""
+    u, v = _face_uv(q, axis)
+    chans = [0.5 + 0.25 * np.sin(u * (3 + k) + phase * (1 + k)) + 0.2 * np.sin(v * (4 + 2 * k) - phase) for k in range(3)]
+    return np.clip(np.stack(chans), 0.05, 1.0).astype(np.float32)
+
+
+def books(base, q, axis, size, phase):
+    """Book spines: a random colour and height step per book along x."""
+    k = np.floor(q[0] / 0.032 + phase)
+    col = np.stack([_hash(k * 1.31 + s) for s in (0.0, 5.3, 9.1)])
+    col = 0.15 + 0.7 * col
+    band = np.sin(q[1] * 60.0 + k) > 0.9  # titles
+    return np.where(band[None], col * 1.3, col).clip(0, 1).astype(np.float32)
+
+
+def keys(base, q, axis, size, phase):
+    """A grid of light keys separated by dark gaps on the top face."""
+    kx, kz = np.abs(np.sin(q[0] * 165.0)), np.abs(np.sin(q[2] * 165.0))
+    key = (kx > 0.35) & (kz > 0.35) & (axis == 1)
+    return np.where(key[None], np.maximum(base * 3.0, 0.55), base).clip(0, 1).astype(np.float32)
+
+
+def board(base, q, axis, size, phase):
+    """Whiteboard with a few faint marker strokes."""
+    u, v = _face_uv(q, axis)
+    stroke = np.abs(np.sin(u * 11.0 + phase) * 0.3 - v - 0.2 * np.sin(phase)) < 0.006
+    ink = np.array([0.15, 0.25, 0.6], dtype=np.float32)[:, None]
+    return np.where(stroke[None], ink, base).astype(np.float32)
+
+
+def cardboard(base, q, axis, size, phase):
+    """Corrugated cardboard: faint ripple and blotches."""
+    u, v = _face_uv(q, axis)
+    return base * (0.95 + 0.03 * np.sin(u * 120.0) + 0.04 * np.sin(u * 9 + v * 7 + phase))[None]
+
+
+def wall(base, q, axis, size, phase):
+    """Painted plaster: very slow, faint variation."""
+    u, v = _face_uv(q, axis)
+    return base * (0.97 + 0.03 * np.sin(u * 1.3 + phase) * np.sin(v * 1.7))[None]
+
+
+def floor_tiles(base, q, axis, size, phase):
+    """Square tiles with grout lines and a per-tile shade."""
+    s = 0.3 + 0.3 * (phase % 1.0)
+    x, z = q[0] / s, q[2] / s
+    grout = (x - np.floor(x) < 0.03) | (z - np.floor(z) < 0.03)
+    shade = 0.92 + 0.08 * _hash(np.floor(x) * 3.7 + np.floor(z) * 11.3)
+    return np.where(grout[None], base * 0.6, base * shade[None]).astype(np.float32)
+
+
+def floor_parquet(base, q, axis, size, phase):
+    """Planks along room x with staggered ends, per-plank shade and grain."""
+    w, length = 0.12 + 0.08 * (phase % 1.0), 1.0
+    row = np.floor(q[2] / w)
+    xs = q[0] / length + _hash(row) * 3.0
+    plank = np.floor(xs)
+    seam = (q[2] / w - row < 0.04) | (xs - plank < 0.005)
+    shade = 0.8 + 0.25 * _hash(plank * 5.1 + row * 1.7)
+    grain = 1.0 + 0.05 * np.sin(q[2] * 300.0 + 3.0 * np.sin(q[0] * 2.0 + plank))
+    return np.where(seam[None], base * 0.55, base * (shade * grain)[None]).astype(np.float32)
+
+
+def carpet(base, q, axis, size, phase):
+    """Pile noise."""
+    n = _hash(np.floor(q[0] * 300.0) * 1.7 + np.floor(q[2] * 300.0) * 3.1)
+    return base * (0.9 + 0.15 * n)[None]
+
+
+def plain(base, q, axis, size, phase):
+    """Uniform colour."""
+    return base
+
+
+#: Texture function of each material id (palettes.py).
+TEXTURES = {
+    P.PLAIN: plain, P.WOOD: wood, P.FABRIC: fabric, P.METAL: metal, P.PLASTIC: plain, P.PAPER: paper,
+    P.SCREEN: screen, P.PHOTO: photo, P.PAINT: paint, P.BOOKS: books, P.CERAMIC: plain, P.BOARD: board,
+    P.CARDBOARD: cardboard, P.KEYS: keys, P.WALL: wall, P.FLOOR_TILES: floor_tiles,
+    P.FLOOR_PARQUET: floor_parquet, P.FLOOR_CARPET: carpet, P.CEILING: wall,
+}
+#: Materials that emit light (screens that are on) keep part of their albedo unlit.
+EMISSIVE = {P.SCREEN}
