@@ -1,0 +1,220 @@
+"""Exact IoU of gravity-aligned 3D boxes and of 2D image boxes, for all N × M pairs.
+
+Convention::
+
+    box = (cx, cy, cz, dx, dy, dz, yaw) in the level frame L (y down, see DESIGN.md)
+
+    footprint  = the bottom face e f g h projected on the x–z plane: a rectangle,
+                 counter-clockwise in (x, z) coordinates (box_corners, BOTTOM_FACE)
+    vertical   = [cy − dy/2, cy + dy/2]
+    IoU        = area(footprint_a ∩ footprint_b) · overlap(vertical_a, vertical_b)
+                 / (vol_a + vol_b − intersection)
+
+The footprint intersection is computed with Green's theorem: the boundary of the
+intersection of two convex polygons is made of the parts of A's edges inside B and
+the parts of B's edges inside A, so ``area = ½ Σ cross(start, end)`` over those parts.
+Each part is one Liang–Barsky clip of an edge against the other rectangle in that
+rectangle's own frame — fixed-size array work, vectorised over pairs, no sorting.
+An edge lying on the other rectangle's boundary line (touching or shared faces) is
+counted once: A's edge if both run the same way (shared boundary), neither if they
+run opposite ways (the rectangles only touch).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import BOTTOM_FACE, box_corners
+
+#: Points closer than this (metres) to a rectangle's edge line lie on it.
+LINE_TOL = 1e-9
+#: Edges whose direction makes a sine below this with an axis are parallel to it.
+PARALLEL_TOL = 1e-9
+#: Pairs processed at once (bounds the temporary arrays to a few tens of MB).
+CHUNK = 1 << 12
+
+
+def _check_boxes(boxes: np.ndarray, name: str) -> np.ndarray:
+    b = np.asarray(boxes, dtype=np.float64)
+    if b.ndim != 2 or b.shape[1] != 7:
+        raise ValueError(f"Expected {name} to have shape (N, 7); got {b.shape}")
+    if not np.isfinite(b).all():
+        raise ValueError(f"{name} contains NaN or infinity (rows {np.nonzero(~np.isfinite(b).all(1))[0][:10].tolist()})")
+    if (b[:, 3:6] < 0).any():
+        raise ValueError(f"{name} has negative extents (rows {np.nonzero((b[:, 3:6] < 0).any(1))[0][:10].tolist()})")
+    return b
+
+
+def _to_local(x: np.ndarray, z: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World (x, z) → the box's own frame: ``R_y(yaw)ᵀ · (p − c)``; box (P, 7) broadcast over x's trailing dim."""
+    c, s = np.cos(box[:, 6:7]), np.sin(box[:, 6:7])
+    x, z = x - box[:, 0:1], z - box[:, 2:3]
+    return c * x - s * z, s * x + c * z
+
+
+def _clipped_cross(px, pz, ox, oz, hx, hz, keep_shared: bool) -> np.ndarray:
+    """Σ over the 4 edges of ``cross(start − o, end − o)`` of the part inside the rectangle.
+
+    Args:
+        px, pz (P, 4): polygon vertices (counter-clockwise) in the rectangle's frame,
+            where the rectangle is ``|x| ≤ hx, |z| ≤ hz``; ox, oz (P, 1): the origin of
+            the cross products in that frame; hx, hz (P, 1): half extents.
+        keep_shared: whether an edge on the rectangle's boundary line running the same
+            way as the rectangle's edge there is kept (True for A, False for B).
+    Returns:
+        (P,) the summed cross products.
+    """
+    qx, qz = np.roll(px, -1, axis=1), np.roll(pz, -1, axis=1)
+    dx, dz = qx - px, qz - pz
+    length = np.hypot(dx, dz)
+    t0 = np.zeros_like(px)
+    t1 = np.ones_like(px)
+    # Outward normal of a counter-clockwise edge: (dz, −dx).
+    for p, d, h, normal in ((px, dx, hx, dz), (pz, dz, hz, -dx)):
+        parallel = np.abs(d) <= PARALLEL_TOL * length
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta, tb = (-h - p) / d, (h - p) / d
+        lo, hi = np.minimum(ta, tb), np.maximum(ta, tb)
+        dist = np.abs(p) - h  # < 0 inside the slab, > 0 outside (for parallel edges)
+        on_line = parallel & (np.abs(dist) <= LINE_TOL)
+        same_way = np.sign(normal) == np.sign(p)
+        inside = (parallel & (dist < -LINE_TOL)) | (on_line & same_way & keep_shared)
+        outside = parallel & ~inside
+        lo = np.where(inside, 0.0, np.where(outside, 1.0, lo))
+        hi = np.where(inside, 1.0, np.where(outside, 0.0, hi))
+        t0, t1 = np.maximum(t0, lo), np.minimum(t1, hi)
+    valid = t1 > t0
+    sx, sz = px + t0 * dx - ox, pz + t0 * dz - oz
+    ex, ez = px + t1 * dx - ox, pz + t1 * dz - oz
+    return np.where(valid, sx * ez - sz * ex, 0.0).sum(1)
+
+
+def footprint_intersection(a: np.ndarray, b: np.ndarray, corners_a: np.ndarray | None = None,
+                           corners_b: np.ndarray | None = None) -> np.ndarray:
+    """Area of the intersection of the x–z footprints of paired boxes.
+
+    Args:
+        a, b (np.ndarray[P, 7]): box pairs ``(a[i], b[i])``.
+        corners_a, corners_b (np.ndarray[P, 4, 2], optional): their footprints as
+            ``(x, z)`` of the BOTTOM_FACE corners, if already computed.
+    Returns:
+        np.ndarray[P] areas in m².
+    """
+    if corners_a is None:
+        corners_a = box_corners(a)[:, list(BOTTOM_FACE)][..., [0, 2]]
+    if corners_b is None:
+        corners_b = box_corners(b)[:, list(BOTTOM_FACE)][..., [0, 2]]
+    # A's edges inside B, crossed about A's centre, in B's frame.
+    ax, az = _to_local(corners_a[..., 0], corners_a[..., 1], b)
+    ox, oz = _to_local(a[:, 0:1], a[:, 2:3], b)
+    s1 = _clipped_cross(ax, az, ox, oz, b[:, 3:4] / 2, b[:, 5:6] / 2, keep_shared=True)
+    # B's edges inside A, about A's centre = the origin of A's frame.
+    bx, bz = _to_local(corners_b[..., 0], corners_b[..., 1], a)
+    zero = np.zeros((len(a), 1))
+    s2 = _clipped_cross(bx, bz, zero, zero, a[:, 3:4] / 2, a[:, 5:6] / 2, keep_shared=False)
+    area = 0.5 * (s1 + s2)
+    return np.clip(area, 0.0, np.minimum(a[:, 3] * a[:, 5], b[:, 3] * b[:, 5]))
+
+
+def _vertical_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Overlap of the vertical extents ``[cy − dy/2, cy + dy/2]`` of broadcast box arrays (may be < 0)."""
+    return np.minimum(a[..., 1] + a[..., 4] / 2, b[..., 1] + b[..., 4] / 2) - \
+        np.maximum(a[..., 1] - a[..., 4] / 2, b[..., 1] - b[..., 4] / 2)
+
+
+def iou3d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
+    """3D IoU of the pairs ``(boxes_a[i], boxes_b[i])``.
+
+    Args:
+        boxes_a, boxes_b (np.ndarray[P, 7]): in the same level frame.
+    Returns:
+        np.ndarray[P] float64 in [0, 1].
+    """
+    a, b = _check_boxes(boxes_a, "boxes_a"), _check_boxes(boxes_b, "boxes_b")
+    if a.shape != b.shape:
+        raise ValueError(f"iou3d_paired needs boxes of one shape; got {a.shape} and {b.shape}")
+    out = np.zeros(len(a))
+    height = _vertical_overlap(a, b)
+    r = (np.hypot(a[:, 3], a[:, 5]) + np.hypot(b[:, 3], b[:, 5])) / 2
+    # Footprints can only meet if their circumscribed circles do.
+    (cand,) = np.nonzero((height > 0) & ((a[:, 0] - b[:, 0]) ** 2 + (a[:, 2] - b[:, 2]) ** 2 < r ** 2))
+    if len(cand) == 0:
+        return out
+    for s in range(0, len(cand), CHUNK):
+        i = cand[s:s + CHUNK]
+        inter = footprint_intersection(a[i], b[i]) * height[i]
+        union = a[i, 3:6].prod(1) + b[i, 3:6].prod(1) - inter
+        out[i] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    return np.clip(out, 0.0, 1.0)
+
+
+def iou3d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
+    """3D IoU of every pair of gravity-aligned boxes.
+
+    Args:
+        boxes_a (np.ndarray[N, 7]), boxes_b (np.ndarray[M, 7]): ``(cx, cy, cz, dx, dy, dz, yaw)``
+            in the same level frame. Zero-volume boxes have IoU 0.
+    Returns:
+        np.ndarray[N, M] float64 in [0, 1].
+
+    >>> box = np.array([[0.0, 0.0, 5.0, 2.0, 1.0, 1.0, 0.0]])
+    >>> float(iou3d(box, box + [0.0, 0.0, 0.5, 0, 0, 0, 0])[0, 0])  # half overlap along z
+    0.3333333333333333
+    """
+    a, b = _check_boxes(boxes_a, "boxes_a"), _check_boxes(boxes_b, "boxes_b")
+    out = np.zeros((len(a), len(b)))
+    if len(a) == 0 or len(b) == 0:
+        return out
+    height = _vertical_overlap(a[:, None], b[None])
+    ra, rb = np.hypot(a[:, 3], a[:, 5]) / 2, np.hypot(b[:, 3], b[:, 5]) / 2
+    dist2 = (a[:, None, 0] - b[None, :, 0]) ** 2 + (a[:, None, 2] - b[None, :, 2]) ** 2
+    ii, jj = np.nonzero((height > 0) & (dist2 < (ra[:, None] + rb[None]) ** 2))
+    if len(ii) == 0:
+        return out
+    fa = box_corners(a)[:, list(BOTTOM_FACE)][..., [0, 2]]
+    fb = box_corners(b)[:, list(BOTTOM_FACE)][..., [0, 2]]
+    vol_a, vol_b = a[:, 3:6].prod(1), b[:, 3:6].prod(1)
+    for s in range(0, len(ii), CHUNK):
+        i, j = ii[s:s + CHUNK], jj[s:s + CHUNK]
+        inter = footprint_intersection(a[i], b[j], fa[i], fb[j]) * height[i, j]
+        union = vol_a[i] + vol_b[j] - inter
+        out[i, j] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    return np.clip(out, 0.0, 1.0)
+
+
+def iou2d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
+    """IoU of the pairs ``(boxes_a[i], boxes_b[i])`` of (x1, y1, x2, y2) boxes: np.ndarray[P]."""
+    a, b = np.asarray(boxes_a, dtype=np.float64), np.asarray(boxes_b, dtype=np.float64)
+    if a.shape != b.shape or a.ndim != 2 or a.shape[1] != 4:
+        raise ValueError(f"iou2d_paired needs two (P, 4) arrays; got {a.shape} and {b.shape}")
+    area_a = np.clip(a[:, 2] - a[:, 0], 0, None) * np.clip(a[:, 3] - a[:, 1], 0, None)
+    area_b = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
+    w = np.minimum(a[:, 2], b[:, 2]) - np.maximum(a[:, 0], b[:, 0])
+    h = np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1])
+    inter = np.clip(w, 0, None) * np.clip(h, 0, None)
+    union = area_a + area_b - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+
+
+def iou2d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
+    """IoU of every pair of image boxes.
+
+    Args:
+        boxes_a (np.ndarray[N, 4]), boxes_b (np.ndarray[M, 4]): ``(x1, y1, x2, y2)`` pixels
+            (continuous coordinates: the area of a box is ``(x2 − x1)(y2 − y1)``).
+    Returns:
+        np.ndarray[N, M] float64 in [0, 1]; empty boxes have IoU 0.
+
+    >>> float(iou2d(np.array([[0.0, 0, 2, 2]]), np.array([[1.0, 0, 3, 2]]))[0, 0])
+    0.3333333333333333
+    """
+    a, b = np.asarray(boxes_a, dtype=np.float64), np.asarray(boxes_b, dtype=np.float64)
+    for x, name in ((a, "boxes_a"), (b, "boxes_b")):
+        if x.ndim != 2 or x.shape[1] != 4:
+            raise ValueError(f"Expected {name} to have shape (N, 4); got {x.shape}")
+    area_a = np.clip(a[:, 2] - a[:, 0], 0, None) * np.clip(a[:, 3] - a[:, 1], 0, None)
+    area_b = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
+    w = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
+    h = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
+    inter = np.clip(w, 0, None) * np.clip(h, 0, None)
+    union = area_a[:, None] + area_b[None] - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
