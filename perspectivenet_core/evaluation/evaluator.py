@@ -1,0 +1,306 @@
+"""``evaluate(gt_records, predictions, config) -> dict``: every figure of one evaluation.
+
+Protocol (written into every report, see :func:`protocol_text`):
+
+- Ground truth is *ignored* when its ``ignore`` flag is set, its visibility is below
+  ``min_visibility`` or its truncation above ``max_truncation``. A detection matched
+  to ignored ground truth is neither TP nor FP; ignored ground truth does not count
+  in the recall denominator. The same rules hold for every metric below.
+- Classes: ``recycle_bin`` and ``garbage_bin`` both count as ``bin`` (ground truth and
+  predictions of either name are matched to each other), the paper's merge
+  (categories.MERGED_CLASSES); every other class is its own.
+- AP3D@t (the paper's Table 1 uses t = 0.15): per image and class, greedy matching by
+  score at 3D IoU ≥ t (matching.py), VOC 2010+ all-points AP (ap.py); mAP = mean over
+  the classes with regular ground truth.
+- AP2D@0.5: the same with 2D IoU.
+- Omni3D: AP3D = COCO 101-point AP averaged over 3D IoU 0.05:0.05:0.5 and the classes,
+  at most 100 detections per image and class; near / medium / far = ground truth with
+  camera depth (z of the centre) in [0, 10] / [10, 35] / [35, 1e5] m (the rest ignored),
+  unmatched detections outside the range ignored ("all" is [0, 1e5]); Omni3D's AP2D
+  = the same over 2D IoU 0.5:0.05:0.95.
+- Errors (errors.py) over TP pairs of the matching at 2D IoU ≥ 0.5 (primary) and at
+  3D IoU ≥ t (also reported).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..categories import MAIN_CLASSES, MERGED_CLASSES
+from ..data.records import ImageRecord
+from ..geometry import R_cl
+from .ap import coco_ap, pr_curve, voc_ap
+from .errors import camera_errors, summarize_matches
+from .iou import iou2d_paired, iou3d_paired
+from .matching import MatchRow, RowSet, match_image
+from .predictions import as_image_predictions
+
+#: Omni3D's depth ranges (metres), cubercnn/evaluation/omni3d_evaluation.py (Omni3DParams).
+OMNI3D_DEPTH_RANGES: dict[str, tuple[float, float]] = {
+    "all": (0.0, 1e5), "near": (0.0, 10.0), "medium": (10.0, 35.0), "far": (35.0, 1e5)}
+
+
+@dataclass
+class EvalConfig:
+    """Evaluation settings."""
+
+    iou_threshold: float = 0.15  # main 3D IoU threshold (SUN RGB-D / CooP / PerspectiveNet)
+    extra_iou_thresholds: tuple[float, ...] = (0.25, 0.5)  # further VOC AP3D thresholds
+    iou2d_threshold: float = 0.5  # AP2D and the error matching
+    omni3d_iou_thresholds: tuple[float, ...] = tuple(np.round(np.linspace(0.05, 0.5, 10), 10).tolist())
+    omni3d_iou2d_thresholds: tuple[float, ...] = tuple(np.round(np.linspace(0.5, 0.95, 10), 10).tolist())
+    omni3d_depth_ranges: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(OMNI3D_DEPTH_RANGES))
+    omni3d_max_dets: int = 100  # per image and class (COCO maxDets)
+    min_visibility: float = 0.0  # GT with visibility below → ignored
+    max_truncation: float = 1.0  # GT with truncation above → ignored
+    merge_classes: bool = True  # recycle_bin + garbage_bin → bin
+    curve_points: int = 200  # PR-curve samples kept in the report
+
+    def __post_init__(self) -> None:
+        for name in ("iou_threshold", "iou2d_threshold"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise ValueError(f"EvalConfig.{name} must be in (0, 1]; got {getattr(self, name)}")
+        if not 0.0 <= self.min_visibility <= 1.0 or not 0.0 <= self.max_truncation <= 1.0:
+            raise ValueError(f"EvalConfig.min_visibility / max_truncation must be in [0, 1]; "
+                             f"got {self.min_visibility} / {self.max_truncation}")
+        if "all" not in self.omni3d_depth_ranges:
+            raise ValueError(f"EvalConfig.omni3d_depth_ranges needs an 'all' range; got {self.omni3d_depth_ranges}")
+
+
+def _merged(name: str, merge: bool) -> str:
+    if merge:
+        for merged, members in MERGED_CLASSES.items():
+            if name in members:
+                return merged
+    return name
+
+
+def _rows(cfg: EvalConfig) -> tuple[RowSet, dict[str, list[int]]]:
+    rows: list[MatchRow] = []
+    index: dict[str, list[int]] = {}
+
+    def add(key: str, new: list[MatchRow]) -> None:
+        index[key] = list(range(len(rows), len(rows) + len(new)))
+        rows.extend(new)
+
+    for t in (cfg.iou_threshold, *cfg.extra_iou_thresholds):
+        add(f"ap3d@{t:g}", [MatchRow("3d", t)])
+    add(f"ap2d@{cfg.iou2d_threshold:g}", [MatchRow("2d", cfg.iou2d_threshold)])
+    for name, rng in cfg.omni3d_depth_ranges.items():
+        add(f"omni3d_{name}", [MatchRow("3d", t, rng, cfg.omni3d_max_dets) for t in cfg.omni3d_iou_thresholds])
+    add("omni3d_2d", [MatchRow("2d", t, None, cfg.omni3d_max_dets) for t in cfg.omni3d_iou2d_thresholds])
+    return RowSet(rows), index
+
+
+def _gt_arrays(rec: ImageRecord, cfg: EvalConfig) -> dict[str, Any]:
+    objs = rec.objects
+    flag = np.array([bool(o.ignore) for o in objs], dtype=bool)
+    vis = np.array([o.visibility < cfg.min_visibility for o in objs], dtype=bool)
+    trunc = np.array([o.truncation > cfg.max_truncation for o in objs], dtype=bool)
+    boxes = np.array([o.box3d for o in objs], dtype=np.float64).reshape(-1, 7)
+    depth = boxes[:, :3] @ R_cl(np.array(rec.pitch), np.array(rec.roll))[2] if len(objs) else np.zeros(0)
+    return {
+        "names": [_merged(o.category, cfg.merge_classes) for o in objs],
+        "boxes3d": boxes, "boxes2d": np.array([o.box2d for o in objs], dtype=np.float64).reshape(-1, 4),
+        "points": np.array([o.points for o in objs], dtype=np.float64).reshape(-1, 9, 2),
+        "ignore": flag | vis | trunc, "depth": depth, "reasons": (flag, vis & ~flag, trunc & ~flag & ~vis),
+    }
+
+
+class _Accumulator:
+    """All detections (class, score, tp and ignored per row) and all ground truth (class, ignored per row)."""
+
+    def __init__(self, det_class, scores, tp, ignored, gt_class, gt_ignored):
+        self.det_class, self.scores, self.tp, self.ignored = det_class, scores, tp, ignored
+        self.n_gt = {c: (~gt_ignored[:, gt_class == c]).sum(1) for c in sorted(set(gt_class) | set(det_class))}
+        self._cache: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def _sorted(self, cls: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(scores (D,), tp (R, D), ignored (R, D)) of one class, by decreasing score (stable); cached."""
+        if cls not in self._cache:
+            (idx,) = np.nonzero(self.det_class == cls)
+            idx = idx[np.argsort(-self.scores[idx], kind="stable")]
+            self._cache[cls] = self.scores[idx], self.tp[:, idx], self.ignored[:, idx]
+        return self._cache[cls]
+
+    def curves(self, cls: str, row: int) -> tuple[np.ndarray, np.ndarray]:
+        """(precision, recall) of one class and row (ap.pr_curve)."""
+        scores, tp, ignored = self._sorted(cls)
+        return pr_curve(scores, tp[row], ignored[row], int(self.n_gt[cls][row]))
+
+
+def evaluate(gt_records: Sequence[ImageRecord], predictions: Any, config: EvalConfig | None = None) -> dict:
+    """Evaluate predictions against ground truth.
+
+    Args:
+        gt_records: the ground-truth images.
+        predictions: ``{image_id: Detections}``, a list of Detections aligned with
+            ``gt_records``, a list of results dicts, or ``{image_id: ImagePredictions}``
+            (see predictions.as_image_predictions). Images without an entry have no detection.
+        config: EvalConfig (default settings if None).
+    Returns:
+        The report dict (JSON-serialisable; AP values are fractions in [0, 1], None where
+        undefined). See report.py for its layout on disk.
+    """
+    cfg = config or EvalConfig()
+    ids = [rec.image_id for rec in gt_records]
+    if len(set(ids)) != len(ids):
+        dup = sorted({i for i in ids if ids.count(i) > 1})[:10]
+        raise ValueError(f"ground truth has duplicate image ids: {dup}")
+    preds = as_image_predictions(predictions, gt_records)
+    rows, index = _rows(cfg)
+    images = []
+    pair_boxes: list[list[np.ndarray]] = [[], [], [], []]
+    for rec in gt_records:
+        gt, pr = _gt_arrays(rec, cfg), preds[rec.image_id]
+        gt_cls = np.array(gt["names"], dtype=object)
+        pr_cls = np.array([_merged(n, cfg.merge_classes) for n in pr.class_names], dtype=object)
+        di, gi = np.nonzero(pr_cls[:, None] == gt_cls[None]) if len(pr_cls) and len(gt_cls) else (
+            np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        for k, arr in enumerate((pr.boxes3d[di], gt["boxes3d"][gi], pr.boxes2d[di], gt["boxes2d"][gi])):
+            pair_boxes[k].append(arr)
+        images.append((rec, gt, pr, gt_cls, pr_cls, di, gi))
+    all_pairs = [np.concatenate(x) for x in pair_boxes]
+    iou3_all, iou2_all = iou3d_paired(all_pairs[0], all_pairs[1]), iou2d_paired(all_pairs[2], all_pairs[3])
+
+    pairs = {"2d": [], "3d": []}
+    main_rows = {"3d": index[f"ap3d@{cfg.iou_threshold:g}"][0], "2d": index[f"ap2d@{cfg.iou2d_threshold:g}"][0]}
+    det_parts, gt_parts, cam, offset = [], [], [], 0
+    for rec, gt, pr, gt_cls, pr_cls, di, gi in images:
+        D, G, n = len(pr_cls), len(gt_cls), len(di)
+        ious = {}
+        for kind, values in (("3d", iou3_all), ("2d", iou2_all)):
+            M = np.full((D, G), -1.0)
+            M[di, gi] = values[offset:offset + n]
+            ious[kind] = M
+        offset += n
+        codes = {c: i for i, c in enumerate(sorted(set(gt_cls) | set(pr_cls)))}
+        m = match_image(rows, ious, pr.scores, pr.depth, gt["ignore"], gt["depth"],
+                        np.array([codes[c] for c in pr_cls], dtype=np.int64),
+                        np.array([codes[c] for c in gt_cls], dtype=np.int64))
+        det_parts.append((pr_cls, pr.scores, m.tp, m.ignored))
+        gt_parts.append((gt_cls, m.gt_ignored, gt["reasons"]))
+        if pr.pitch is not None and pr.roll is not None:
+            cam.append((pr.pitch, rec.pitch, pr.roll, rec.roll))
+        for kind, row in main_rows.items():
+            (d,) = np.nonzero(m.tp[row])
+            if len(d):
+                g = m.gt_index[row, d]
+                pairs[kind].append((pr.points[d], gt["points"][g], pr.boxes3d[d], gt["boxes3d"][g]))
+    R = len(rows)
+    det_class = np.concatenate([p[0] for p in det_parts]) if det_parts else np.zeros(0, dtype=object)
+    acc = _Accumulator(
+        det_class.astype(object), np.concatenate([np.zeros(0)] + [p[1] for p in det_parts]),
+        np.concatenate([np.zeros((R, 0), bool)] + [p[2] for p in det_parts], axis=1),
+        np.concatenate([np.zeros((R, 0), bool)] + [p[3] for p in det_parts], axis=1),
+        np.concatenate([np.zeros(0, dtype=object)] + [p[0] for p in gt_parts]).astype(object),
+        np.concatenate([np.zeros((R, 0), bool)] + [p[1] for p in gt_parts], axis=1))
+    reasons = [int(sum(p[2][k].sum() for p in gt_parts)) for k in range(3)]
+    pred_counts = {c: int((det_class == c).sum()) for c in sorted(set(det_class))}
+    return _report(cfg, rows, index, acc, pairs, cam, {
+        "images": len(gt_records), "gt_objects": int(sum(len(p[0]) for p in gt_parts)),
+        "predictions": int(len(det_class)),
+        "gt_ignored": {"flag": reasons[0], "visibility": reasons[1], "truncation": reasons[2]},
+        "predictions_per_class": pred_counts,
+    })
+
+
+def _nan_to_none(x: float) -> float | None:
+    return None if x is None or not np.isfinite(x) else float(x)
+
+
+def _mean(values: list[float]) -> float | None:
+    v = [x for x in values if x is not None and np.isfinite(x)]
+    return float(np.mean(v)) if v else None
+
+
+def _report(cfg: EvalConfig, rows: RowSet, index: dict[str, list[int]], acc: _Accumulator, pairs: dict,
+            cam: list, counts: dict) -> dict:
+    classes = list(acc.n_gt)
+    main = MAIN_CLASSES if cfg.merge_classes else tuple(c for c in MAIN_CLASSES if c != "bin")
+    report: dict[str, Any] = {"config": asdict(cfg), "protocol": protocol_text(cfg), "counts": counts}
+    main_key = f"ap3d@{cfg.iou_threshold:g}"
+    for key in [k for k in index if k.startswith("ap")]:
+        row = index[key][0]
+        per_class = {c: _nan_to_none(voc_ap(*acc.curves(c, row), int(acc.n_gt[c][row]))) for c in classes}
+        per_class = {c: v for c, v in per_class.items() if acc.n_gt[c][row] > 0}
+        report[key] = {
+            "per_class": per_class, "mAP": _mean(list(per_class.values())),
+            "main_classes": {c: per_class.get(c) for c in main},
+            "main_mAP": _mean([per_class.get(c) for c in main]),
+            "n_gt": {c: int(acc.n_gt[c][row]) for c in per_class},
+        }
+    report["main"] = {"metric": main_key, "mAP": report[main_key]["main_mAP"], "mAP_all": report[main_key]["mAP"]}
+    report["omni3d"] = _omni3d(cfg, index, acc, classes)
+    report["errors"] = {f"match_2d@{cfg.iou2d_threshold:g}": _pairs_summary(pairs["2d"]),
+                        f"match_3d@{cfg.iou_threshold:g}": _pairs_summary(pairs["3d"])}
+    report["camera"] = camera_errors(*(np.array(c, dtype=np.float64).reshape(-1) for c in zip(*cam))) if cam \
+        else {"n_images": 0, "pitch_deg": None, "roll_deg": None}
+    report["curves"] = {}
+    row = index[main_key][0]
+    for c in classes:
+        if acc.n_gt[c][row] > 0:
+            p, r = acc.curves(c, row)
+            keep = np.unique(np.linspace(0, len(p) - 1, min(len(p), cfg.curve_points)).round().astype(int)) \
+                if len(p) else np.zeros(0, dtype=int)
+            report["curves"][c] = {"precision": p[keep].tolist(), "recall": r[keep].tolist()}
+    return report
+
+
+def _omni3d(cfg: EvalConfig, index: dict[str, list[int]], acc: _Accumulator, classes: list[str]) -> dict:
+    out: dict[str, Any] = {}
+    for name in [*cfg.omni3d_depth_ranges, "2d"]:
+        per_class: dict[str, float] = {}
+        per_threshold: dict[str, list[float]] = {}
+        for t_idx, row in enumerate(index[f"omni3d_{name}"]):
+            for c in classes:
+                n_gt = int(acc.n_gt[c][row])
+                if n_gt:
+                    p, r = acc.curves(c, row)
+                    per_threshold.setdefault(c, []).append(coco_ap(p, r, n_gt))
+        per_class = {c: float(np.mean(v)) for c, v in per_threshold.items()}
+        out[name] = {"AP": _mean(list(per_class.values())), "per_class": per_class}
+    thr = list(cfg.omni3d_iou_thresholds)
+    summary = {"AP3D": out["all"]["AP"], "AP2D": out["2d"]["AP"]}
+    for label, key in (("AP3D-N", "near"), ("AP3D-M", "medium"), ("AP3D-F", "far")):
+        summary[label] = out.get(key, {}).get("AP")
+    for t in (0.15, 0.25, 0.5):
+        if t in thr:
+            row = index["omni3d_all"][thr.index(t)]
+            vals = [coco_ap(*acc.curves(c, row), int(acc.n_gt[c][row])) for c in classes if acc.n_gt[c][row]]
+            summary[f"AP3D@{int(round(t * 100))}"] = _mean(vals)
+    return {"summary": summary, "ranges": out}
+
+
+def _pairs_summary(pairs: list) -> dict:
+    if not pairs:
+        empty = np.zeros((0, 9, 2)), np.zeros((0, 9, 2)), np.zeros((0, 7)), np.zeros((0, 7))
+        return summarize_matches(*empty)
+    return summarize_matches(*(np.concatenate(x) for x in zip(*pairs)))
+
+
+def protocol_text(cfg: EvalConfig) -> list[str]:
+    """The rules of this evaluation, in words, for the report."""
+    rng = ", ".join(f"{k} [{lo:g}, {hi:g}] m" for k, (lo, hi) in cfg.omni3d_depth_ranges.items())
+    return [
+        f"Ignored ground truth: ignore flag set, or visibility < {cfg.min_visibility:g}, or truncation > "
+        f"{cfg.max_truncation:g}. A detection matched to ignored ground truth is neither TP nor FP; ignored "
+        "ground truth is not in the recall denominator. Same rules for every metric.",
+        "Matching: per image and class, detections by decreasing score take the unmatched ground truth with "
+        "the best IoU >= threshold (regular ground truth before ignored); a second detection of a matched "
+        "object is a false positive.",
+        "Classes: " + ("recycle_bin and garbage_bin are merged into 'bin' (ground truth and predictions)."
+                       if cfg.merge_classes else "no classes merged."),
+        f"AP3D@{cfg.iou_threshold:g} (main), @" + ", @".join(f"{t:g}" for t in cfg.extra_iou_thresholds) +
+        f" and AP2D@{cfg.iou2d_threshold:g}: VOC 2010+ all-points AP; mAP = mean over classes with ground truth.",
+        f"Omni3D AP3D: COCO 101-point AP over 3D IoU {cfg.omni3d_iou_thresholds[0]:g}:"
+        f"{cfg.omni3d_iou_thresholds[-1]:g}, <= {cfg.omni3d_max_dets} detections per image and class; depth "
+        f"(camera z of the centre) ranges {rng}; ground truth outside a range and unmatched detections outside "
+        "it are ignored. Omni3D AP2D: the same over 2D IoU 0.5:0.95.",
+        f"Errors: over true positives of the 2D IoU >= {cfg.iou2d_threshold:g} matching (also given for the 3D "
+        f"IoU >= {cfg.iou_threshold:g} matching). Perspective-point error = mean Euclidean pixel distance over "
+        "the 9 points, averaged over pairs. Yaw error modulo 2pi (and modulo pi). Boxes are compared in the "
+        "ground truth's level frame.",
+    ]
