@@ -258,11 +258,13 @@ class DetectorCore:
         inference_s = time.perf_counter() - start
         detections = keep_classes(detections, params.class_filter)
         self.markers_pub.publish(detections_to_markers(detections, msg.header))
-        if params.overlay == "on" or (params.overlay == "auto" and self.overlay_pub.get_subscription_count() > 0):
+        overlay = params.overlay == "on" or (
+            params.overlay == "auto" and self.overlay_pub.get_subscription_count() > 0)
+        if overlay:
             self.overlay_pub.publish(rgb_to_image(draw_overlay(frame.rgb, detections), msg.header))
         stamp = msg.header.stamp
         latency_s = self.node.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
-        self.stats.frame_done(inference_s, time.monotonic() - received, latency_s, len(detections))
+        self.stats.frame_done(inference_s, time.monotonic() - received, latency_s, len(detections), overlay)
 
     def _skip(self, kind: str, text: str) -> None:
         self.stats.frame_skipped(kind)

@@ -40,6 +40,7 @@ class DetectorStats:
         self.processed = 0
         self.dropped = 0
         self.detections = 0
+        self.overlays = 0
         self.skipped: Counter[str] = Counter()
         self._in_times: deque[float] = deque(maxlen=WINDOW)
         self._out_times: deque[float] = deque(maxlen=WINDOW)
@@ -59,10 +60,12 @@ class DetectorStats:
         with self._lock:
             self.skipped[kind] += 1
 
-    def frame_done(self, inference_s: float, processing_s: float, latency_s: float, detections: int) -> None:
+    def frame_done(self, inference_s: float, processing_s: float, latency_s: float, detections: int,
+                   overlay: bool = False) -> None:
         """A frame was published: Predictor time, receipt→publish time, stamp→publish time."""
         with self._lock:
             self.processed += 1
+            self.overlays += int(overlay)
             self.detections += detections
             self._out_times.append(time.monotonic())
             self._inference_ms.append(1e3 * inference_s)
@@ -74,7 +77,7 @@ class DetectorStats:
         with self._lock:
             return {
                 "frames_received": self.received, "frames_processed": self.processed,
-                "frames_dropped": self.dropped, "detections": self.detections,
+                "frames_dropped": self.dropped, "detections": self.detections, "overlays": self.overlays,
                 "frames_skipped": dict(self.skipped), "input_rate_hz": _rate(self._in_times),
                 "output_rate_hz": _rate(self._out_times), "inference_ms": _median(self._inference_ms),
                 "processing_ms": _median(self._processing_ms), "latency_ms": _median(self._latency_ms),
@@ -87,7 +90,7 @@ def diagnostic_array(stats: dict, *, name: str, hardware_id: str, model: str, de
     values = [KeyValue(key="model", value=model), KeyValue(key="device", value=device)]
     for key in ("inference_ms", "processing_ms", "latency_ms", "input_rate_hz", "output_rate_hz"):
         values.append(KeyValue(key=key, value=f"{stats[key]:.3f}"))
-    for key in ("frames_received", "frames_processed", "frames_dropped", "detections"):
+    for key in ("frames_received", "frames_processed", "frames_dropped", "detections", "overlays"):
         values.append(KeyValue(key=key, value=str(stats[key])))
     values.append(KeyValue(key="frames_skipped", value=str(sum(skipped.values()))))
     values.extend(KeyValue(key=f"skipped_{kind}", value=str(count)) for kind, count in sorted(skipped.items()))

@@ -5,7 +5,7 @@ plain node:
 
 | transition | effect |
 |---|---|
-| configure | load the Predictor (from ``model_path``, unless one was handed in), create the lifecycle publishers and the diagnostics timer |
+| configure | load the Predictor (``model_path``, unless handed in); lifecycle publishers, diagnostics timer |
 | activate | publishers on, subscribe to the inputs, start the worker |
 | deactivate | unsubscribe, stop the worker, publishers off |
 | cleanup | destroy the publishers and timer, free the model |

@@ -22,8 +22,8 @@ def overlay_colors(detections) -> list[tuple[int, int, int]]:
 
 
 def draw_overlay(rgb: np.ndarray, detections) -> np.ndarray:
-    """A copy of ``rgb`` (H, W, 3) uint8 with ``detections`` drawn on it."""
+    """A new (H, W, 3) uint8 image: ``rgb`` with ``detections`` drawn on it (``rgb`` is not modified)."""
     from perspectivenet_core.visualization import draw_detections
 
-    return draw_detections(rgb.copy(), detections.boxes2d, detections.points, overlay_labels(detections),
+    return draw_detections(rgb, detections.boxes2d, detections.points, overlay_labels(detections),
                            overlay_colors(detections))
