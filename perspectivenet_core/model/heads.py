@@ -114,8 +114,20 @@ class Fusion(nn.Module):
             return f_3d + f_pp, None
         g = torch.sigmoid(self.gate(f_pp))[:, 0]
         if self.mode == "hard_gate":
-            g = (g > 0.5).to(g.dtype) + g - g.detach()
+            g = _StraightThroughStep.apply(g)
         return f_3d + g[:, None] * f_pp, g
+
+
+class _StraightThroughStep(torch.autograd.Function):
+    """``1[g > ½]`` forward (exactly 0 or 1), identity gradient backward."""
+
+    @staticmethod
+    def forward(ctx, g: Tensor) -> Tensor:  # type: ignore[override]
+        return (g > 0.5).to(g.dtype)
+
+    @staticmethod
+    def backward(ctx, grad: Tensor) -> Tensor:  # type: ignore[override]
+        return grad
 
 
 class Box3dPredictor(nn.Module):

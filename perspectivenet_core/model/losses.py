@@ -55,11 +55,12 @@ def perspective_point_loss(pred: Tensor, target: Tensor) -> Tensor:
 
     Args:
         pred (Tensor[N, 9, 2]): predicted points, normalised extended-RoI coordinates.
-        target (Tensor[N, 9, 2]): ground truth in the same coordinates (clamped to TARGET_RANGE).
+        target (Tensor[N, 9, 2]): ground truth in the same coordinates.
+    Both are clamped to TARGET_RANGE (a no-op for the branch's [0, 1] predictions).
     """
     if pred.shape[0] == 0:
         return _zero(pred)
-    return F.mse_loss(pred, _bounded(target).to(pred.dtype))
+    return F.mse_loss(_bounded(pred), _bounded(target).to(pred.dtype))
 
 
 def _unit_lines(points: Tensor, edges: tuple[tuple[int, int], ...]) -> Tensor:
