@@ -8,7 +8,10 @@ PACKAGE_NAME = "perspectivenet_ros"
 
 # Console scripts land in lib/perspectivenet_ros/ (see setup.cfg), where `ros2 run` finds them.
 # One line per executable: "name = module.path:function".
-CONSOLE_SCRIPTS: list[str] = []
+CONSOLE_SCRIPTS: list[str] = [
+    "detector = perspectivenet_ros.detector_node:main",
+    "detector_lifecycle = perspectivenet_ros.lifecycle_node:main",
+]
 
 setup(
     name=PACKAGE_NAME,
