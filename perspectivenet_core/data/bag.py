@@ -144,10 +144,12 @@ def _reader_errors() -> tuple[type[BaseException], ...]:
     return (AnyReaderError, ReaderError, struct.error, EOFError, OSError, KeyError, ValueError, IndexError)
 
 
-def iter_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[tuple[str, str, int, Any]]:
+def iter_messages(path: str | Path, topics: Iterable[str] | None = None, *,
+                  deserialize: bool = True) -> Iterator[tuple[str, str, int, Any]]:
     """``(topic, msgtype, log_time_ns, message)`` of a bag directory or bare ``.mcap``, in time order.
 
-    Messages are deserialised with the bag's own type definitions (Jazzy's if it has none).
+    Messages are deserialised with the bag's own type definitions (Jazzy's if it has none);
+    with ``deserialize=False`` the fourth item is the raw CDR ``bytes`` (to copy or republish).
     Raises:
         BagError naming the file when it is missing, truncated or unreadable.
     """
@@ -164,7 +166,8 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iter
         with AnyReader([path], default_typestore=open_typestore()) as reader:
             conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
             for conn, t, raw in reader.messages(connections=conns):
-                yield conn.topic, conn.msgtype, int(t), reader.deserialize(raw, conn.msgtype)
+                msg = reader.deserialize(raw, conn.msgtype) if deserialize else bytes(raw)
+                yield conn.topic, conn.msgtype, int(t), msg
     except BagError:
         raise
     except errors as e:
