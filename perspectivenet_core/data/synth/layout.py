@@ -15,6 +15,7 @@ import numpy as np
 
 from ...categories import CLASSES
 from .camera import Camera
+from .clutter import NUM_FIXTURES, door, window
 from .config import SynthConfig
 from .models import build_object
 from .placement import Layout, Placed, Room
@@ -83,12 +84,33 @@ class Composer:
             weights = THEMES[names[int(r.choice(len(names), p=p / p.sum()))]]
         cats = list(weights)
         p = np.array([weights[c] for c in cats], dtype=np.float64)
+        self.place_fixtures()
         failures = 0
         while not self.full and failures < 8:
             cat = cats[int(r.choice(len(cats), p=p / p.sum()))]
             if self.place_group(cat) < 0:
                 failures += 1
         return self.layout.objects
+
+    def place_fixtures(self) -> None:
+        """Doors and windows on the walls (rendered, never annotated)."""
+        r, lay = self.rng, self.layout
+        room = lay.room
+        for _ in range(int(r.integers(NUM_FIXTURES[0], NUM_FIXTURES[1] + 1))):
+            is_door = r.random() < 0.4
+            model = door(r) if is_door else window(r)
+            bottom = None
+            if not is_door:
+                hi = room.floor - room.ceiling - model.extents[1] - 0.2
+                if hi < 0.7:
+                    continue
+                bottom = r.uniform(0.7, min(1.1, hi))
+            for _ in range(5):
+                wall, along = lay.wall_point_in_view(r)
+                p = lay.against_wall(model, wall, along + r.normal(0, 0.5), bottom)
+                p.annotate = False
+                if lay.try_add(p) >= 0:
+                    break
 
     # --- groups ---------------------------------------------------------------------
     def place_group(self, cat: str) -> int:

@@ -20,9 +20,11 @@ from .parts import ObjectModel
 #: Clearance kept between objects and between objects and walls (metres).
 GAP = 0.01
 #: Every box corner of an object must be at least this far in front of the camera (metres).
-MIN_CORNER_DEPTH = 0.3
+MIN_CORNER_DEPTH = 0.5
 #: An object's projected centre must fall inside the image grown by this share of its size.
 VIEW_MARGIN = 0.08
+#: An object's projected box may span at most this share of the image width and height.
+MAX_IMAGE_SPAN = 1.1
 
 #: Room walls, by index: (name, yaw of an object whose back is against the wall, relative to room yaw).
 WALL_LEFT, WALL_RIGHT, WALL_BACK, WALL_FRONT = range(4)
@@ -126,6 +128,8 @@ class Layout:
         if z[1:].min() < MIN_CORNER_DEPTH:
             return False
         span = uv[1:].max(0) - uv[1:].min(0)
+        if span[0] > MAX_IMAGE_SPAN * cam.width or span[1] > MAX_IMAGE_SPAN * cam.height:
+            return False
         mu, mv = VIEW_MARGIN * span
         u, v = uv[0]
         return -mu <= u <= cam.width - 1 + mu and -mv <= v <= cam.height - 1 + mv

@@ -13,10 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import palettes as P
 from .camera import Camera
 from .placement import Placed, Room
-from .textures import EMISSIVE, TEXTURES
 
 #: Parts with a corner closer to the image plane than this (metres) are cast over the whole image.
 NEAR = 0.05
@@ -96,26 +94,26 @@ def screen_rects(t: PartTable, cam: Camera) -> np.ndarray:
 
 
 def cast_room(d: np.ndarray, room: Room) -> tuple[np.ndarray, np.ndarray]:
-    """Exit distance of each ray from the room box, and the face it leaves through."""
-    c, s = math.cos(room.yaw), math.sin(room.yaw)
-    rx = c * d[0] - s * d[2]
-    rz = s * d[0] + c * d[2]
+    """Exit distance of each ray from the room box, and the face it leaves through.
+
+    The camera is inside (``x0 < 0 < x1`` etc.), so of the two planes of a slab the
+    exit is the one with the positive ray parameter: ``max(lo / d, hi / d)``.
+    """
+    c, s = np.float32(math.cos(room.yaw)), np.float32(math.sin(room.yaw))
     with np.errstate(divide="ignore", invalid="ignore"):
-        tx = np.where(rx > 0, np.float32(room.x1) / rx, np.float32(room.x0) / rx)
-        ty = np.where(d[1] > 0, np.float32(room.floor) / d[1], np.float32(room.ceiling) / d[1])
-        tz = np.where(rz > 0, np.float32(room.z1) / rz, np.float32(room.z0) / rz)
-    tx[~np.isfinite(tx) | (tx <= 0)] = np.inf
-    ty[~np.isfinite(ty) | (ty <= 0)] = np.inf
-    tz[~np.isfinite(tz) | (tz <= 0)] = np.inf
-    face = np.where(rx > 0, 1, 0).astype(np.int8)
-    t = tx
-    sel = ty < t
-    face[sel] = np.where(d[1] > 0, 4, 5)[sel]
-    t = np.minimum(t, ty)
+        inv_x = np.float32(1.0) / (c * d[0] - s * d[2])
+        inv_y = np.float32(1.0) / d[1]
+        inv_z = np.float32(1.0) / (s * d[0] + c * d[2])
+    tx = np.maximum(np.float32(room.x0) * inv_x, np.float32(room.x1) * inv_x)
+    ty = np.maximum(np.float32(room.ceiling) * inv_y, np.float32(room.floor) * inv_y)
+    tz = np.maximum(np.float32(room.z0) * inv_z, np.float32(room.z1) * inv_z)
+    face = (inv_x > 0).astype(np.int8)
+    sel = ty < tx
+    face[sel] = np.where(inv_y[sel] > 0, 4, 5)
+    t = np.minimum(tx, ty)
     sel = tz < t
-    face[sel] = np.where(rz > 0, 3, 2)[sel]
-    t = np.minimum(t, tz)
-    return t.astype(np.float32), face
+    face[sel] = np.where(inv_z[sel] > 0, 3, 2)
+    return np.minimum(t, tz), face
 
 
 def cast(cam: Camera, room: Room, table: PartTable, num_objects: int, d: np.ndarray) -> Raycast:

@@ -13,7 +13,12 @@ import numpy as np
 
 from .placement import Placed, Room
 from .render import PartTable, Raycast, RoomLook
-from .textures import EMISSIVE, TEXTURES
+from . import palettes as P
+from .textures import EMISSIVE, TEXTURES, plain
+
+#: Lookup tables over material ids: has a texture (not plain), emits light.
+_TEXTURED = np.array([TEXTURES[m] is not plain for m in range(P.NUM_MATERIALS)])
+_EMISSIVE = np.array([m in EMISSIVE for m in range(P.NUM_MATERIALS)])
 
 #: Width (metres) of the soft contact shadow around floor objects, and its darkest factor.
 SHADOW_WIDTH, SHADOW_DARK = 0.25, 0.55
@@ -98,27 +103,27 @@ def _rows(table: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return np.stack([np.take(row, idx) for row in table])
 
 
-def _albedo(materials: np.ndarray, base: np.ndarray, q: np.ndarray, axis: np.ndarray, size: np.ndarray,
-            phase: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Textured albedo (3, N) and an emissive mask (N,) for pixels of mixed materials.
+def _texture(albedo: np.ndarray, materials: np.ndarray, q: np.ndarray, axis: np.ndarray, k: np.ndarray,
+             st: SurfaceTable) -> None:
+    """Apply the procedural textures in place to ``albedo`` (3, N), the base colours.
 
-    Pixels are sorted by material once (radix sort of int8 ids), textured slice by
-    slice, and put back in place with the inverse permutation.
+    Only pixels of textured materials are touched: they are sorted by material once
+    (radix sort of int8 ids), textured slice by slice and scattered back.
     """
-    order = np.argsort(materials.astype(np.int8), kind="stable")
+    idx = np.flatnonzero(_TEXTURED[materials])
+    if not len(idx):
+        return
+    order = idx[np.argsort(materials[idx].astype(np.int8), kind="stable")]
     sorted_m = materials[order]
-    base, q, size = _rows(base, order), _rows(q, order), _rows(size, order)
-    axis, phase = axis[order], phase[order]
-    out = np.empty_like(base)
-    emissive = np.zeros(len(order), dtype=bool)
+    ks = k[order]
+    base, qs, size = _rows(albedo, order), _rows(q, order), _rows(st.size, ks)
+    axs, phase = axis[order], np.take(st.phase, ks)
     bounds = np.flatnonzero(np.r_[True, sorted_m[1:] != sorted_m[:-1], True])
     for a, b in zip(bounds[:-1], bounds[1:]):
-        m = int(sorted_m[a])
-        out[:, a:b] = TEXTURES[m](base[:, a:b], q[:, a:b], axis[a:b], size[:, a:b], phase[a:b])
-        emissive[a:b] = m in EMISSIVE
-    inverse = np.empty_like(order)
-    inverse[order] = np.arange(len(order))
-    return _rows(out, inverse), emissive[inverse]
+        fn = TEXTURES[int(sorted_m[a])]
+        base[:, a:b] = fn(base[:, a:b], qs[:, a:b], axs[a:b], size[:, a:b], phase[a:b])
+    for row, vals in zip(albedo, base):
+        row[order] = vals
 
 
 def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], room: Room, look: RoomLook,
@@ -127,31 +132,36 @@ def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], 
     H, W = ray.depth.shape
     st = SurfaceTable.build(table, room, look)
     p = (d * ray.depth[None]).reshape(3, H * W)  # hit points in L
-    k = ray.part.ravel().copy()
+    k = ray.part.ravel().astype(np.intp)
     k[k < 0] = len(st.cos) - 1
     cy, sy = np.take(st.cos, k), np.take(st.sin, k)
     c = _rows(st.centre, k)
     rx, ry, rz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
     q = np.stack([cy * rx - sy * rz, ry, sy * rx + cy * rz])  # local coordinates
     ratio = np.abs(q) * _rows(st.inv_half, k)
-    x_or_y = ratio[0] >= ratio[1]
-    axis = (~x_or_y).astype(np.int64)
-    axis[np.maximum(ratio[0], ratio[1]) < ratio[2]] = 2
-    code = 6 * k + 2 * axis + (np.choose(axis, (q[0], q[1], q[2])) > 0)
+    on_y = ratio[1] > ratio[0]
+    on_z = ratio[2] > np.maximum(ratio[0], ratio[1])
+    on_x = ~(on_y | on_z)
+    on_y &= ~on_z
+    axis = on_y.astype(np.intp) + 2 * on_z
+    positive = (on_x & (q[0] > 0)) | (on_y & (q[1] > 0)) | (on_z & (q[2] > 0))
+    code = 6 * k + 2 * axis + positive
     normal = _rows(st.normal, code)
-    albedo, emissive = _albedo(np.take(st.material, code), _rows(st.colour, code), q, axis, _rows(st.size, k),
-                               np.take(st.phase, k))
+    materials = np.take(st.material, code)
+    albedo = _rows(st.colour, code)
+    _texture(albedo, materials, q, axis, k, st)
     # Lighting: hemispheric ambient, directional sun, ceiling point light with soft falloff.
-    light = lights.ambient * (0.85 - 0.15 * normal[1])
-    light += lights.sun * np.maximum(lights.sun_dir @ normal, 0.0)
+    light = np.float32(lights.ambient) * (np.float32(0.85) - np.float32(0.15) * normal[1])
+    light += np.float32(lights.sun) * np.maximum(lights.sun_dir @ normal, np.float32(0.0))
     to_lamp = lights.lamp_pos[:, None] - p
     dist2 = np.einsum("ij,ij->j", to_lamp, to_lamp)
-    cos_lamp = np.maximum(np.einsum("ij,ij->j", normal, to_lamp), 0.0)
-    light += (2.0 * lights.lamp) * cos_lamp / np.sqrt(dist2 + 1e-6) / (1.0 + dist2 / 9.0)
+    cos_lamp = np.maximum(np.einsum("ij,ij->j", normal, to_lamp), np.float32(0.0))
+    light += np.float32(2.0 * lights.lamp) * cos_lamp / np.sqrt(dist2 + np.float32(1e-6)) / (1.0 + dist2 / np.float32(9.0))
     light *= _contact_shadows(ray, p, objects, room)
     rgb = albedo * (light[None] * lights.colour[:, None])
-    if emissive.any():
-        rgb[:, emissive] = albedo[:, emissive] * 0.85 + rgb[:, emissive] * 0.15
+    glow = np.flatnonzero(_EMISSIVE[materials])
+    for row, alb in zip(rgb, albedo):
+        row[glow] = alb[glow] * np.float32(0.85) + row[glow] * np.float32(0.15)
     return rgb.reshape(3, H, W)
 
 
@@ -192,6 +202,6 @@ def to_uint8(rgb: np.ndarray, rng: np.random.Generator, *, exposure: float, nois
     img = cv2.merge([img[0], img[1], img[2]]) * np.float32(255.0)
     if blur_sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur_sigma)
-    if noise_std > 0:
-        img = img + rng.standard_normal(img.shape, dtype=np.float32) * np.float32(noise_std)
+    if noise_std > 0:  # luminance noise, one draw per pixel shared by the channels
+        img += (rng.standard_normal(img.shape[:2], dtype=np.float32) * np.float32(noise_std))[..., None]
     return np.clip(img + 0.5, 0, 255).astype(np.uint8)

@@ -37,9 +37,10 @@ def wood(base, q, axis, size, phase):
     """Grain stripes along the part's longest axis, warped by a slow sine."""
     g = _along_longest(q, size)
     across = q.sum(0) - g
-    rings = np.sin((across * 45.0 + 2.5 * np.sin(g * 3.1 + phase) + phase) * 2.0)
-    fine = np.sin(across * 260.0 + g * 4.0)
-    mod = 0.9 + 0.08 * rings + 0.03 * fine
+    freq = 25.0 + 20.0 * _hash(phase)
+    rings = np.sin(across * freq + 2.0 * np.sin(g * 2.3 + phase) + phase)
+    fine = np.sin(across * 310.0 + g * 3.0 + phase)
+    mod = 0.93 + 0.05 * rings * rings + 0.015 * fine
     return base * mod[None]
 
 
@@ -97,7 +98,7 @@ def books(base, q, axis, size, phase):
     """Book spines: a random colour and height step per book along x."""
     k = np.floor(q[0] / 0.032 + phase)
     col = np.stack([_hash(k * 1.31 + s) for s in (0.0, 5.3, 9.1)])
-    col = 0.15 + 0.7 * col
+    col = 0.12 + 0.3 * col + 0.25 * col.mean(0, keepdims=True)
     band = np.sin(q[1] * 60.0 + k) > 0.9  # titles
     return np.where(band[None], col * 1.3, col).clip(0, 1).astype(np.float32)
 
@@ -121,12 +122,6 @@ def cardboard(base, q, axis, size, phase):
     """Corrugated cardboard: faint ripple and blotches."""
     u, v = _face_uv(q, axis)
     return base * (0.95 + 0.03 * np.sin(u * 120.0) + 0.04 * np.sin(u * 9 + v * 7 + phase))[None]
-
-
-def wall(base, q, axis, size, phase):
-    """Painted plaster: very slow, faint variation."""
-    u, v = _face_uv(q, axis)
-    return base * (0.97 + 0.03 * np.sin(u * 1.3 + phase) * np.sin(v * 1.7))[None]
 
 
 def floor_tiles(base, q, axis, size, phase):
@@ -156,6 +151,14 @@ def carpet(base, q, axis, size, phase):
     return base * (0.9 + 0.15 * n)[None]
 
 
+def window(base, q, axis, size, phase):
+    """Bright sky through the glass: a vertical gradient with a hazy horizon."""
+    u, v = _face_uv(q, axis)
+    t = np.clip(0.5 - v / np.maximum(size[1], 0.1), 0.0, 1.0)
+    sky = np.stack([0.75 + 0.2 * t, 0.85 + 0.12 * t, 0.95 + 0.05 * t + 0 * u])
+    return sky.astype(np.float32)
+
+
 def plain(base, q, axis, size, phase):
     """Uniform colour."""
     return base
@@ -165,8 +168,8 @@ def plain(base, q, axis, size, phase):
 TEXTURES = {
     P.PLAIN: plain, P.WOOD: wood, P.FABRIC: fabric, P.METAL: metal, P.PLASTIC: plain, P.PAPER: paper,
     P.SCREEN: screen, P.PHOTO: photo, P.PAINT: paint, P.BOOKS: books, P.CERAMIC: plain, P.BOARD: board,
-    P.CARDBOARD: cardboard, P.KEYS: keys, P.WALL: wall, P.FLOOR_TILES: floor_tiles,
-    P.FLOOR_PARQUET: floor_parquet, P.FLOOR_CARPET: carpet, P.CEILING: wall,
+    P.CARDBOARD: cardboard, P.KEYS: keys, P.WALL: plain, P.FLOOR_TILES: floor_tiles,
+    P.FLOOR_PARQUET: floor_parquet, P.FLOOR_CARPET: carpet, P.CEILING: plain, P.WINDOW: window,
 }
 #: Materials that emit light (screens that are on) keep part of their albedo unlit.
-EMISSIVE = {P.SCREEN}
+EMISSIVE = {P.SCREEN, P.WINDOW}
