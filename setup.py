@@ -11,6 +11,7 @@ PACKAGE_NAME = "perspectivenet_ros"
 CONSOLE_SCRIPTS: list[str] = [
     "detector = perspectivenet_ros.detector_node:main",
     "detector_lifecycle = perspectivenet_ros.lifecycle_node:main",
+    "perspectivenet-eval = perspectivenet_core.evaluation.cli:main",
 ]
 
 setup(
