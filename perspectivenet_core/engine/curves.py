@@ -1,0 +1,73 @@
+"""Learning curves from a run's ``log.jsonl`` → PNG (matplotlib, headless)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+#: Curves are smoothed with a running mean over this many logged steps (raw values drawn faintly).
+SMOOTH_WINDOW = 20
+
+
+def read_log(path: str | Path) -> tuple[list[dict], list[dict]]:
+    """``(train records, validation records)`` of a log file; a line that is not JSON is an error naming it."""
+    train, val = [], []
+    for n, line in enumerate(Path(path).read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as err:
+            raise ValueError(f"{path}:{n}: not a JSON log line ({err})") from err
+        (val if rec.get("split") == "val" else train).append(rec)
+    return train, val
+
+
+def _smooth(values: list[float], window: int) -> list[float]:
+    out, acc = [], 0.0
+    for i, v in enumerate(values):
+        acc += v
+        if i >= window:
+            acc -= values[i - window]
+        out.append(acc / min(i + 1, window))
+    return out
+
+
+def plot_curves(log_path: str | Path, out_png: str | Path) -> Path:
+    """Draw total and per-term training losses (log scale), validation metrics and the learning rate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    train, val = read_log(log_path)
+    fig, (ax_loss, ax_val) = plt.subplots(1, 2, figsize=(12, 4.5))
+    if train:
+        its = [r["iter"] for r in train]
+        keys = ["loss"] + sorted({k for r in train for k in r if k.startswith("loss_")})
+        for key in keys:
+            ys = [r.get(key, float("nan")) for r in train]
+            line, = ax_loss.plot(its, _smooth(ys, SMOOTH_WINDOW), label=key, lw=2.0 if key == "loss" else 1.0)
+            ax_loss.plot(its, ys, color=line.get_color(), alpha=0.15, lw=0.5)
+        if all(r.get("loss", 0) > 0 for r in train):
+            ax_loss.set_yscale("log")
+        ax_lr = ax_loss.twinx()
+        ax_lr.plot(its, [r["lr"] for r in train], "k--", lw=0.8, label="lr")
+        ax_lr.set_ylabel("learning rate")
+        ax_loss.legend(fontsize=7, loc="upper right", ncol=2)
+    ax_loss.set_xlabel("iteration")
+    ax_loss.set_ylabel("training loss")
+    ax_loss.set_title("training")
+    if val:
+        its = [r["iter"] for r in val]
+        for key in sorted({k for r in val for k in r if k not in ("iter", "split")}):
+            ax_val.plot(its, [r.get(key, float("nan")) for r in val], marker="o", label=key)
+        ax_val.legend(fontsize=7)
+    else:
+        ax_val.text(0.5, 0.5, "no validation runs", ha="center", va="center", transform=ax_val.transAxes)
+    ax_val.set_xlabel("iteration")
+    ax_val.set_title("validation")
+    fig.tight_layout()
+    out_png = Path(out_png)
+    fig.savefig(out_png, dpi=100)
+    plt.close(fig)
+    return out_png
