@@ -11,7 +11,10 @@ PACKAGE_NAME = "perspectivenet_ros"
 CONSOLE_SCRIPTS: list[str] = [
     "detector = perspectivenet_ros.detector_node:main",
     "detector_lifecycle = perspectivenet_ros.lifecycle_node:main",
+    "perspectivenet-replay = perspectivenet_ros.replay:main",
     "perspectivenet-eval = perspectivenet_core.evaluation.cli:main",
+    "perspectivenet-synth = perspectivenet_core.data.synth.cli:main",
+    "perspectivenet-train = perspectivenet_core.engine.cli:main",
 ]
 
 setup(
