@@ -23,6 +23,7 @@ from pathlib import Path
 import torch
 
 from ..categories import CLASSES
+from .checkpoint import CheckpointError
 from .config import PRESETS, TrainConfig, load_train_config
 from .distributed import DistInfo, init_distributed, resolve_device, shutdown_distributed
 from .trainer import STATE_FILE, Trainer
@@ -66,7 +67,7 @@ def build_trainer(cfg: TrainConfig, data: Path, out: Path, *, device: torch.devi
     from ..data.dataset import SceneDataset, class_mean_sizes
     from ..data.omni3d_json import read_dataset
     from ..model.perspectivenet import build_model
-    from .hooks import validation_loss_hook
+    from .hooks import combine_hooks, detection_metrics_hook, validation_loss_hook
 
     if cfg.model.num_classes != len(CLASSES):
         raise ValueError(f"ModelConfig.num_classes={cfg.model.num_classes} but the data use the "
@@ -79,14 +80,26 @@ def build_trainer(cfg: TrainConfig, data: Path, out: Path, *, device: torch.devi
     model = build_model(cfg.model, sizes).to(device)
     hook = None
     if val is not None:
-        val_set = SceneDataset(read_dataset(val), short_side=cfg.short_side, root=val.parent)
-        hook = validation_loss_hook(val_set, device, seed=cfg.seed)
+        val_records = read_dataset(val)
+        val_set = SceneDataset(val_records, short_side=cfg.short_side, root=val.parent)
+        hook = combine_hooks(validation_loss_hook(val_set, device, seed=cfg.seed),
+                             detection_metrics_hook(val_records, val.parent, device, class_names=CLASSES,
+                                                    config=cfg.model))
     return Trainer(cfg, model, train_set, out_dir=out, device=device, class_names=CLASSES, info=info,
                    eval_hook=hook, data_desc=str(data.resolve()), progress=progress)
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; a bad input (file, config, run folder) is one error line and exit status 2."""
     args = parse_args(argv)
+    try:
+        return _run(args)
+    except (ValueError, FileNotFoundError, CheckpointError) as err:
+        print(f"perspectivenet-train: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     device = resolve_device(args.device, int(os.environ.get("LOCAL_RANK", 0)))

@@ -1,0 +1,63 @@
+"""perspectivenet-train end to end: a few iterations on real SynthRooms files, stop, rerun resumes."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from perspectivenet_core.engine.checkpoint import read_metadata
+from perspectivenet_core.engine.cli import main
+from perspectivenet_core.predictor import Predictor
+
+CONFIG = "preset: tiny\nmax_iters: 4\nlr_steps: [2, 3]\ncheckpoint_every: 2\neval_every: 2\nflip_prob: 0.5\n"
+
+
+def _log(run):
+    return [json.loads(line) for line in (run / "log.jsonl").read_text().splitlines()]
+
+
+@pytest.mark.slow
+def test_cli_end_to_end_and_resume(synth_json, tmp_path, capsys):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(CONFIG)
+    run = tmp_path / "run"
+    args = ["--data", str(synth_json), "--val", str(synth_json), "--out", str(run), "--device", "cpu"]
+    proc = subprocess.run([sys.executable, "-m", "perspectivenet_core.engine.cli", "--config", str(cfg), *args,
+                           "--until", "2", "--threads", "1"],
+                          env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "stopped after 2 of 4" in proc.stderr and "it/s" in proc.stderr  # tqdm's bar with the rate
+    assert (run / "last.safetensors").exists() and (run / "train_state.safetensors").exists()
+    assert not (run / "model.safetensors").exists()
+    assert read_metadata(run / "last.safetensors").provenance["iterations"] == 2
+    assert [r["iter"] for r in _log(run) if "split" not in r] == [1, 2]
+
+    # Rerun without --config: the folder's config.json is the run's config; it continues at step 3.
+    assert main(args + ["--no-progress"]) == 0
+    assert "resumed at iteration 2, finished 4" in capsys.readouterr().err
+    log = _log(run)
+    train = [r for r in log if "split" not in r]
+    val = [r for r in log if r.get("split") == "val"]
+    assert [r["iter"] for r in train] == [1, 2, 3, 4] and [r["iter"] for r in val] == [2, 4]
+    assert all(np.isfinite(r["loss"]) and r["loss"] > 0 and "loss_cls" in r for r in train)
+    assert all(np.isfinite(r["val_loss"]) and "val_loss_pp" in r for r in val)
+    assert (run / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    meta = read_metadata(run / "model.safetensors")
+    assert meta.provenance["iterations"] == 4 and meta.provenance["data"] == str(synth_json.resolve())
+    assert meta.provenance["wall_time_s"] > 0 and meta.provenance["device"] == "cpu"
+    predictor = Predictor.from_checkpoint(run / "model.safetensors", score_threshold=0.0)
+    image = np.zeros((128, 171, 3), np.uint8)
+    K = np.array([[150.0, 0, 85], [0, 150.0, 63.5], [0, 0, 1]])
+    dets = predictor.predict(image, K, 0.0, 0.0)  # the trained file loads and runs
+    assert dets.boxes3d.shape == (len(dets), 7) and predictor.class_names == meta.class_names
+
+    # Errors are one line naming the problem, exit status 2.
+    assert main(["--data", str(synth_json), "--out", str(tmp_path / "empty"), "--config", "tiny", "--resume"]) == 2
+    assert "nothing to resume" in capsys.readouterr().err
+    assert main(args + ["--config", "tiny", "--no-progress"]) == 2
+    assert "different config" in capsys.readouterr().err
+    assert main(["--data", str(tmp_path / "missing.json"), "--out", str(tmp_path / "r2"), "--config", "tiny"]) == 2
+    assert "missing.json" in capsys.readouterr().err
