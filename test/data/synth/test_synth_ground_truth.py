@@ -15,6 +15,7 @@ from shapely.geometry import MultiPoint, Polygon
 from perspectivenet_core.categories import CLASSES
 from perspectivenet_core.geometry import box_corners, box_points, camera_to_level
 from perspectivenet_core.data.synth import SynthConfig, build_scene
+from perspectivenet_core.data.synth.camera import sample_camera
 
 SMALL = SynthConfig(size=(160, 120))
 NUM_SMALL_SCENES = 200
@@ -124,14 +125,21 @@ def test_ground_truth_at_full_resolution(seed):
     assert check_scene(scene) >= 1
 
 
-def test_native_sensor_sizes_and_intrinsics():
-    sizes = set()
-    for seed in range(40):
-        rec = build_scene(seed, SynthConfig(size=None, num_objects=(1, 2))).record
-        sizes.add((rec.width, rec.height, round(float(rec.K[0, 0]), 1)))
-        assert -math.radians(5) - 1e-9 <= rec.pitch <= math.radians(35) + 1e-9
-        assert abs(rec.roll) <= math.radians(6) + 1e-9
+def test_native_sensor_sizes_and_camera_ranges():
+    sizes, pitches = set(), []
+    rng = np.random.Generator(np.random.PCG64(0))
+    for _ in range(300):
+        cam = sample_camera(rng, SynthConfig(size=None))
+        sizes.add((cam.width, cam.height, round(float(cam.K[0, 0]), 1)))
+        assert -math.radians(5) - 1e-9 <= cam.pitch <= math.radians(35) + 1e-9
+        assert abs(cam.roll) <= math.radians(6) + 1e-9
+        assert 0.8 <= cam.elevation <= 1.8
+        pitches.append(cam.pitch)
+        np.testing.assert_allclose(cam.R @ np.array([0.0, 1.0, 0.0]),
+                                   [-math.sin(cam.roll) * math.cos(cam.pitch), math.cos(cam.roll) * math.cos(cam.pitch),
+                                    math.sin(cam.pitch)], atol=1e-12)
     assert (640, 480, 518.9) in sizes and (730, 530, 529.5) in sizes
+    assert np.mean(np.asarray(pitches) > 0) > 0.8  # mostly looking down
 
 
 def test_requested_size_scales_intrinsics():
