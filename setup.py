@@ -14,7 +14,6 @@ CONSOLE_SCRIPTS: list[str] = [
     "perspectivenet-replay = perspectivenet_ros.replay:main",
     "perspectivenet-eval = perspectivenet_core.evaluation.cli:main",
     "perspectivenet-synth = perspectivenet_core.data.synth.cli:main",
-    "perspectivenet-synth = perspectivenet_core.data.synth.cli:main",
     "perspectivenet-train = perspectivenet_core.engine.cli:main",
 ]
 
