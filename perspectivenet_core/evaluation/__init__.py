@@ -1,0 +1,19 @@
+"""Evaluation of 3D detections: exact 3D IoU, AP (SUN RGB-D / CooP protocol and Omni3D's AP3D),
+perspective-point and 3D attribute errors, results JSON, reports and the ``perspectivenet-eval`` CLI.
+
+    report = evaluate(gt_records, predictions, EvalConfig())   # dict of every figure
+    write_report(report, out_dir)                              # report.json, report.md, PNGs
+
+No ROS imports; matplotlib is imported only when plots are written.
+"""
+from .evaluator import EvalConfig, evaluate
+from .iou import iou2d, iou2d_paired, iou3d, iou3d_paired
+from .predictions import (
+    ImagePredictions, PredictionFormatError, parse_results, read_predictions, write_predictions,
+)
+from .report import write_report
+
+__all__ = [
+    "EvalConfig", "ImagePredictions", "PredictionFormatError", "evaluate", "iou2d", "iou2d_paired", "iou3d",
+    "iou3d_paired", "parse_results", "read_predictions", "write_predictions", "write_report",
+]

@@ -29,6 +29,8 @@ from ..geometry import BOTTOM_FACE, box_corners
 LINE_TOL = 1e-9
 #: Edges whose direction makes a sine below this with an axis are parallel to it.
 PARALLEL_TOL = 1e-9
+#: Intersections below this fraction of the smaller footprint are round-off: 0.
+AREA_TOL = 1e-12
 #: Pairs processed at once (bounds the temporary arrays to a few tens of MB).
 CHUNK = 1 << 12
 
@@ -61,31 +63,32 @@ def _clipped_cross(px, pz, ox, oz, hx, hz, keep_shared: bool) -> np.ndarray:
         keep_shared: whether an edge on the rectangle's boundary line running the same
             way as the rectangle's edge there is kept (True for A, False for B).
     Returns:
-        (P,) the summed cross products.
+        (P,) the summed cross products. For the part ``[t0, t1]`` of the edge ``p + t·d``,
+        ``cross(p + t0·d − o, p + t1·d − o) = (t1 − t0) · cross(p − o, d)``.
     """
-    qx, qz = np.roll(px, -1, axis=1), np.roll(pz, -1, axis=1)
-    dx, dz = qx - px, qz - pz
-    length = np.hypot(dx, dz)
+    nxt = [1, 2, 3, 0]
+    dx, dz = px[:, nxt] - px, pz[:, nxt] - pz
+    length = np.abs(dx) + np.abs(dz)
     t0 = np.zeros_like(px)
     t1 = np.ones_like(px)
     # Outward normal of a counter-clockwise edge: (dz, −dx).
     for p, d, h, normal in ((px, dx, hx, dz), (pz, dz, hz, -dx)):
-        parallel = np.abs(d) <= PARALLEL_TOL * length
         with np.errstate(divide="ignore", invalid="ignore"):
-            ta, tb = (-h - p) / d, (h - p) / d
+            inv = 1.0 / d
+            ta, tb = (-h - p) * inv, (h - p) * inv
         lo, hi = np.minimum(ta, tb), np.maximum(ta, tb)
-        dist = np.abs(p) - h  # < 0 inside the slab, > 0 outside (for parallel edges)
-        on_line = parallel & (np.abs(dist) <= LINE_TOL)
-        same_way = np.sign(normal) == np.sign(p)
-        inside = (parallel & (dist < -LINE_TOL)) | (on_line & same_way & keep_shared)
-        outside = parallel & ~inside
-        lo = np.where(inside, 0.0, np.where(outside, 1.0, lo))
-        hi = np.where(inside, 1.0, np.where(outside, 0.0, hi))
-        t0, t1 = np.maximum(t0, lo), np.minimum(t1, hi)
-    valid = t1 > t0
-    sx, sz = px + t0 * dx - ox, pz + t0 * dz - oz
-    ex, ez = px + t1 * dx - ox, pz + t1 * dz - oz
-    return np.where(valid, sx * ez - sz * ex, 0.0).sum(1)
+        parallel = np.abs(d) <= PARALLEL_TOL * length
+        if parallel.any():
+            dist = (np.abs(p) - h)[parallel]  # < 0 inside the slab, > 0 outside
+            on_line = np.abs(dist) <= LINE_TOL
+            same_way = np.sign(normal[parallel]) == np.sign(p[parallel])
+            inside = (dist < -LINE_TOL) | (on_line & same_way & keep_shared)
+            lo[parallel] = np.where(inside, 0.0, 1.0)
+            hi[parallel] = np.where(inside, 1.0, 0.0)
+        np.maximum(t0, lo, out=t0)
+        np.minimum(t1, hi, out=t1)
+    cross = (px - ox) * dz - (pz - oz) * dx
+    return (np.clip(t1 - t0, 0.0, None) * cross).sum(1)
 
 
 def footprint_intersection(a: np.ndarray, b: np.ndarray, corners_a: np.ndarray | None = None,
@@ -112,7 +115,9 @@ def footprint_intersection(a: np.ndarray, b: np.ndarray, corners_a: np.ndarray |
     zero = np.zeros((len(a), 1))
     s2 = _clipped_cross(bx, bz, zero, zero, a[:, 3:4] / 2, a[:, 5:6] / 2, keep_shared=False)
     area = 0.5 * (s1 + s2)
-    return np.clip(area, 0.0, np.minimum(a[:, 3] * a[:, 5], b[:, 3] * b[:, 5]))
+    smaller = np.minimum(a[:, 3] * a[:, 5], b[:, 3] * b[:, 5])
+    # Round-off of touching footprints (≈ 1e-17 m²) is no overlap.
+    return np.where(area <= AREA_TOL * smaller, 0.0, np.minimum(area, smaller))
 
 
 def _vertical_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
