@@ -6,11 +6,14 @@ fills messages, so the node, the replay tool and the tests share one adapter.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from perspectivenet_core.geometry import perspective_points
 from perspectivenet_core.data.markers import NS_BOXES, MarkerSpec, box_from_cube, detection_markers, parse_cube_text
 
 
@@ -63,3 +66,36 @@ def boxes_from_markers(markers) -> tuple[np.ndarray, list[str], np.ndarray, floa
         scores.append(score)
     boxes3d = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
     return boxes3d, names, np.asarray(scores, dtype=np.float64), pitch, roll
+
+
+@dataclass
+class MarkerDetections:
+    """Detections rebuilt from a MarkerArray, shaped like the Predictor's ``Detections`` (N objects).
+
+    The markers carry the 3D boxes only, so ``points`` are the boxes' projections with the
+    image's K and ``boxes2d`` their bounds clipped to the image.
+    """
+
+    class_names: list[str]
+    scores: np.ndarray  # (N,)
+    boxes3d: np.ndarray  # (N, 7) in L
+    points: np.ndarray  # (N, 9, 2) px
+    boxes2d: np.ndarray  # (N, 4) px
+    pitch: float
+    roll: float
+
+    def __len__(self) -> int:
+        return len(self.scores)
+
+
+def detections_from_markers(markers, K: np.ndarray, width: int, height: int,
+                            pitch: float = 0.0, roll: float = 0.0) -> MarkerDetections:
+    """:class:`MarkerDetections` of a MarkerArray's CUBEs; ``pitch``/``roll`` used when it has none."""
+    boxes, names, scores, cube_pitch, cube_roll = boxes_from_markers(markers)
+    if cube_pitch is not None:
+        pitch, roll = cube_pitch, cube_roll
+    points = perspective_points(boxes, np.asarray(K, dtype=np.float64), pitch, roll).reshape(-1, 9, 2)
+    low, high = np.array([-0.5, -0.5]), np.array([width - 0.5, height - 0.5])
+    boxes2d = np.concatenate([np.clip(points.min(1), low, high), np.clip(points.max(1), low, high)], 1) \
+        if len(boxes) else np.zeros((0, 4))
+    return MarkerDetections(names, scores, boxes, points, boxes2d, float(pitch), float(roll))

@@ -1,0 +1,217 @@
+"""``perspectivenet-replay IN [--out OUT] [--through node|direct] [--rate R | --fast] [--eval] [--model PATH]``.
+
+Plays a rosbag2 bag (MCAP or sqlite3, read by rosbags) or a bare ``.mcap`` file through
+the detector and records a new MCAP bag: every input message, plus the detector's
+``/perspectivenet/markers`` and ``/perspectivenet/overlay``.
+
+- ``--through node`` (default): the real :class:`DetectorNode` runs in this process (its
+  own context and executor thread) with reliable input QoS; its inputs are remapped to
+  the bag's topics and the bag's raw CDR is published to it over DDS. Each image waits
+  for its markers (and overlay) before the next is sent, so no frame is dropped, and
+  frames are paced at the bag's timing (``--fast``: as fast as the node answers).
+  ``--rate R`` forces R × the bag's timing without waiting: what the node drops is counted.
+- ``--through direct``: the same frame preparation and Predictor, called without DDS.
+
+Output messages are logged at their image's bag time. ``--eval`` then matches the markers
+with ``/ground_truth/markers`` by stamp (recorder.evaluate_bag) and writes the report and
+plots into ``OUT_eval/``. A missing, truncated or unreadable input exits 2 naming the file;
+Ctrl-C or SIGTERM stops the replay, and the output bag is still closed and readable.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from perspectivenet_core.data.bag import TYPE_COMPRESSED, TYPE_IMAGE, TYPE_IMU, TYPE_INFO, BagError, iter_messages
+
+from .params import DetectorParams, ParameterError, check
+from .recorder import BagRecorder, evaluate_bag
+
+MARKERS_TOPIC = "/perspectivenet/markers"
+EXIT_ERROR, EXIT_INTERRUPTED = 2, 130
+
+
+@dataclass
+class BagTopics:
+    """The input topics found in a bag (first of each type)."""
+
+    image: str
+    compressed: bool
+    camera_info: str
+    imu: str | None
+    images: int | None  # number of image messages, when the bag says
+
+
+def inspect_bag(path: Path) -> BagTopics:
+    """Find the image, CameraInfo and Imu topics; BagError naming the file if unusable."""
+    from rosbags.highlevel import AnyReader
+
+    if not path.exists():
+        raise BagError(f"{path}: no such bag (directory with metadata.yaml, or .mcap file)")
+    try:
+        with AnyReader([path]) as reader:
+            found = [(c.topic, c.msgtype, c.msgcount) for c in reader.connections]
+    except Exception as error:  # rosbags raises many kinds for a damaged file; all mean "unreadable"
+        raise BagError(f"{path}: unreadable or truncated bag ({type(error).__name__}: {error})") from None
+
+    def first(*types: str):
+        return next(((t, m, n) for t, m, n in found if m in types), None)
+
+    image, info, imu = first(TYPE_IMAGE, TYPE_COMPRESSED), first(TYPE_INFO), first(TYPE_IMU)
+    if image is None or info is None:
+        raise BagError(f"{path}: needs a sensor_msgs/Image or CompressedImage topic and a CameraInfo topic; "
+                       f"found {[(t, m) for t, m, _ in found]}")
+    return BagTopics(image=image[0], compressed=image[1] == TYPE_COMPRESSED, camera_info=info[0],
+                     imu=imu[0] if imu else None, images=image[2] or None)
+
+
+def detector_params(args: argparse.Namespace, topics: BagTopics) -> DetectorParams:
+    """The detector's parameters for this replay (ParameterError naming a bad option)."""
+    gravity = args.gravity if args.gravity != "auto" else ("imu" if topics.imu else "model")
+    params = DetectorParams(model_path=args.model or "", device=args.device, score_threshold=args.score_threshold,
+                            max_detections=args.max_detections, gravity_source=gravity,
+                            overlay="off" if args.no_overlay else "on", input_reliability="reliable",
+                            compressed=topics.compressed, warn_throttle_s=1.0)
+    for name in ("device", "score_threshold", "max_detections", "gravity_source"):
+        reason = check(name, getattr(params, name))
+        if reason is not None:
+            raise ParameterError(reason.replace("parameter", "option", 1))
+    return params
+
+
+class Progress:
+    """tqdm bar with frames, detections and throughput (stderr)."""
+
+    def __init__(self, total: int | None, label: str) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc=label, unit="frame", file=sys.stderr, dynamic_ncols=True)
+        self.frames = self.detections = self.answered = 0
+        self.start = time.perf_counter()
+
+    def frame(self, detections: int | None) -> None:
+        self.frames += 1
+        if detections is not None:
+            self.answered += 1
+            self.detections += detections
+        self.bar.update(1)
+        self.bar.set_postfix(detections=self.detections, fps=f"{self.fps:.1f}", refresh=False)
+
+    @property
+    def fps(self) -> float:
+        elapsed = time.perf_counter() - self.start
+        return self.answered / elapsed if elapsed > 0 else 0.0
+
+    def close(self) -> dict:
+        self.bar.close()
+        return {"frames": self.frames, "frames_answered": self.answered, "detections": self.detections,
+                "seconds": round(time.perf_counter() - self.start, 3), "fps": round(self.fps, 3)}
+
+
+def replay(path: Path, out: Path, args: argparse.Namespace, predictor=None) -> dict:
+    """Run the replay; returns the summary. KeyboardInterrupt propagates after the bag is closed."""
+    from .runners import DirectRunner, NodeRunner
+
+    topics = inspect_bag(path)
+    params = detector_params(args, topics)
+    if predictor is None:
+        from .model import apply_settings, load_predictor
+
+        predictor = load_predictor(params)
+        apply_settings(predictor, params)
+    inputs = {topics.image, topics.camera_info} | ({topics.imu} if topics.imu else set())
+    summary: dict = {"input": str(path), "output": str(out), "through": args.through}
+    with BagRecorder(out) as recorder:
+        runner_cls = NodeRunner if args.through == "node" else DirectRunner
+        progress = Progress(topics.images, f"replay ({args.through})")
+        try:
+            with runner_cls(predictor, params, topics, recorder, lockstep=args.rate is None,
+                            frame_timeout_s=args.frame_timeout) as runner:
+                pace = None if args.fast else (args.rate or 1.0)
+                first_bag = first_wall = None
+                for topic, msgtype, time_ns, raw in iter_messages(path, deserialize=False):
+                    recorder.write_raw(topic, msgtype, time_ns, raw)
+                    if topic not in inputs:
+                        continue
+                    if pace is not None:
+                        first_bag = time_ns if first_bag is None else first_bag
+                        first_wall = time.perf_counter() if first_wall is None else first_wall
+                        delay = first_wall + (time_ns - first_bag) * 1e-9 / pace - time.perf_counter()
+                        if delay > 0:
+                            time.sleep(delay)
+                    answered = runner.feed(topic, msgtype, time_ns, raw)
+                    if topic == topics.image:
+                        progress.frame(answered)
+                summary.update(runner.finish())
+        finally:
+            summary.update(progress.close())
+    summary["topics"] = dict(recorder.counts)
+    return summary
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="perspectivenet-replay", description=__doc__.split("\n\n")[1],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("input", type=Path, help="rosbag2 directory (MCAP or sqlite3) or a bare .mcap file")
+    parser.add_argument("--out", type=Path, help="output bag directory (default: IN_perspectivenet beside IN)")
+    parser.add_argument("--through", choices=("node", "direct"), default="node",
+                        help="node: the ROS node over DDS (default); direct: the Predictor without DDS")
+    timing = parser.add_mutually_exclusive_group()
+    timing.add_argument("--rate", type=float, help="force R × the bag's timing, not waiting for the node")
+    timing.add_argument("--fast", action="store_true", help="as fast as the node answers (no pacing)")
+    parser.add_argument("--eval", action="store_true", help="evaluate against /ground_truth/markers")
+    parser.add_argument("--model", help="checkpoint (.safetensors); default: the shipped model")
+    parser.add_argument("--device", default="cpu", help="cpu, cuda or auto (default cpu)")
+    parser.add_argument("--score-threshold", type=float, default=0.5)
+    parser.add_argument("--max-detections", type=int, default=100)
+    parser.add_argument("--gravity", choices=("auto", "model", "imu", "fixed"), default="auto",
+                        help="auto: the bag's Imu when it has one, else the learned camera head")
+    parser.add_argument("--no-overlay", action="store_true", help="do not record /perspectivenet/overlay")
+    parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's own choice)")
+    parser.add_argument("--frame-timeout", type=float, default=30.0,
+                        help="seconds to wait for one frame's output before moving on (node mode)")
+    return parser
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.rate is not None and not args.rate > 0:
+        print(f"perspectivenet-replay: error: --rate must be > 0; got {args.rate}", file=sys.stderr)
+        return EXIT_ERROR
+    path = args.input
+    out = args.out or path.with_name(path.stem + "_perspectivenet")
+    if args.threads is not None:
+        import torch
+
+        torch.set_num_threads(max(1, args.threads))
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        summary = replay(path, out, args)
+    except KeyboardInterrupt:
+        print(f"perspectivenet-replay: interrupted; {out} holds the frames processed so far", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (BagError, ParameterError) as error:
+        print(f"perspectivenet-replay: error: {error}", file=sys.stderr)
+        return EXIT_ERROR
+    if args.eval:
+        try:
+            report, files = evaluate_bag(out, MARKERS_TOPIC)
+        except BagError as error:
+            print(f"perspectivenet-replay: error: --eval: {error}", file=sys.stderr)
+            return EXIT_ERROR
+        summary["eval"] = {"main": report["main"], "files": {k: str(v) for k, v in files.items()}}
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,225 @@
+"""The two ways the replay tool gets detections for a bag's frames: the live node, or direct calls.
+
+Both take the bag's messages one at a time (``feed(topic, msgtype, time_ns, raw_cdr)``),
+write ``/perspectivenet/markers`` (and ``/overlay``) into the recorder at the image's bag
+time, and return the number of detections of each image answered (None otherwise).
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, Imu
+from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
+
+from perspectivenet_core.data.bag import open_typestore
+from perspectivenet_core.data.bag_messages import stamp_ns
+
+from .conversions import BadInputError, camera_from_info, rgb_to_image
+from .markers import detections_to_markers
+from .overlay import draw_overlay
+from .params import DetectorParams
+from .pipeline import keep_classes, prepare_frame
+from .rectify import Rectifier
+
+MARKERS_TOPIC, OVERLAY_TOPIC = "/perspectivenet/markers", "/perspectivenet/overlay"
+MSG_TYPES = {"sensor_msgs/msg/Image": Image, "sensor_msgs/msg/CompressedImage": CompressedImage,
+             "sensor_msgs/msg/CameraInfo": CameraInfo, "sensor_msgs/msg/Imu": Imu}
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Longest wait for the node's topics to be discovered.
+DISCOVERY_TIMEOUT_S = 30.0
+#: After the last frame of a forced-rate replay, how long outputs may still trickle in.
+DRAIN_S = 2.0
+_POLL_S = 0.05
+
+
+def _rclpy_header(hdr) -> Header:
+    out = Header(frame_id=str(hdr.frame_id))
+    out.stamp.sec, out.stamp.nanosec = int(hdr.stamp.sec), int(hdr.stamp.nanosec)
+    return out
+
+
+class DirectRunner:
+    """Frame preparation + Predictor in this thread, no DDS: the baseline of ``--through node``."""
+
+    def __init__(self, predictor, params: DetectorParams, topics, recorder, **_) -> None:
+        self.predictor, self.params, self.topics, self.recorder = predictor, params, topics, recorder
+        self._typestore = open_typestore()
+        self._camera = self._imu = None
+        self._rectifier = Rectifier()
+        self.skipped: dict[str, int] = {}
+
+    def __enter__(self) -> DirectRunner:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def feed(self, topic: str, msgtype: str, time_ns: int, raw: bytes) -> int | None:
+        if topic not in (self.topics.image, self.topics.camera_info, self.topics.imu):
+            return None
+        msg = self._typestore.deserialize_cdr(raw, msgtype)
+        if topic == self.topics.camera_info:
+            try:
+                self._camera = camera_from_info(msg)
+            except BadInputError as error:
+                self._camera = error
+            return None
+        if topic == self.topics.imu:
+            self._imu = msg
+            return None
+        try:
+            if isinstance(self._camera, BadInputError):
+                raise self._camera
+            frame = prepare_frame(msg, self._camera, self._imu, self.params, self._rectifier)
+            detections = self.predictor.predict(frame.rgb, frame.K, pitch=frame.pitch, roll=frame.roll)
+        except BadInputError as error:
+            self.skipped[error.kind] = self.skipped.get(error.kind, 0) + 1
+            return None
+        except ValueError:  # the model cannot run on this frame (e.g. no camera head): as the node does
+            self.skipped["inference_error"] = self.skipped.get("inference_error", 0) + 1
+            return None
+        detections = keep_classes(detections, self.params.class_filter)
+        header = _rclpy_header(msg.header)
+        self.recorder.write(MARKERS_TOPIC, detections_to_markers(detections, header), time_ns)
+        if self.params.overlay == "on":
+            self.recorder.write(OVERLAY_TOPIC, rgb_to_image(draw_overlay(frame.rgb, detections), header), time_ns)
+        return len(detections)
+
+    def finish(self) -> dict:
+        return {"frames_skipped": dict(self.skipped)}
+
+
+class NodeRunner:
+    """The DetectorNode in this process, fed the bag's raw CDR over real DDS.
+
+    ``lockstep``: after each image, wait for its markers (and overlay) before returning, so
+    no frame is dropped; otherwise return at once and record whatever the node answers.
+    """
+
+    def __init__(self, predictor, params: DetectorParams, topics, recorder, *, lockstep: bool = True,
+                 frame_timeout_s: float = 30.0) -> None:
+        self.predictor, self.params, self.topics, self.recorder = predictor, params, topics, recorder
+        self.lockstep, self.frame_timeout_s = lockstep, frame_timeout_s
+        self._log_time: dict[int, int] = {}  # image stamp → its bag time
+        self._answers: dict[int, int] = {}  # image stamp → detections, once its outputs are recorded
+        self._overlays: set[int] = set()
+        self._cond = threading.Condition()
+        self.timeouts = 0
+        self.sent = 0
+
+    def __enter__(self) -> NodeRunner:
+        from .detector_node import DetectorNode
+
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        overrides = [Parameter(name, value=getattr(self.params, name)) for name in
+                     ("score_threshold", "max_detections", "gravity_source", "overlay", "input_reliability",
+                      "compressed", "warn_throttle_s", "device")]
+        topics = self.topics
+        remaps = ["--ros-args", "-r", f"{'image/compressed' if topics.compressed else 'image'}:={topics.image}",
+                  "-r", f"camera_info:={topics.camera_info}"] + (["-r", f"imu:={topics.imu}"] if topics.imu else [])
+        self.executor = SingleThreadedExecutor(context=self.context)
+        try:
+            self.node = DetectorNode(self.predictor, context=self.context, parameter_overrides=overrides,
+                                     cli_args=remaps)
+            self.player = Node("perspectivenet_replay", context=self.context)
+            self._publishers = {}
+            for topic, msgtype in ((topics.image, "sensor_msgs/msg/CompressedImage" if topics.compressed
+                                    else "sensor_msgs/msg/Image"),
+                                   (topics.camera_info, "sensor_msgs/msg/CameraInfo"),
+                                   (topics.imu, "sensor_msgs/msg/Imu")):
+                if topic is not None:
+                    self._publishers[topic] = self.player.create_publisher(MSG_TYPES[msgtype], topic, RELIABLE)
+            self.player.create_subscription(MarkerArray, MARKERS_TOPIC, self._on_markers, RELIABLE)
+            self.player.create_subscription(Image, OVERLAY_TOPIC, self._on_overlay, RELIABLE)
+            self.executor.add_node(self.node)
+            self.executor.add_node(self.player)
+            self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+            self._thread.start()
+            self._wait_connected()
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def _wait_connected(self) -> None:
+        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+        outputs = [MARKERS_TOPIC] + ([OVERLAY_TOPIC] if self.params.overlay == "on" else [])
+        while time.monotonic() < deadline:
+            if all(p.get_subscription_count() > 0 for p in self._publishers.values()) and \
+                    all(self.player.count_publishers(t) > 0 for t in outputs):
+                return
+            time.sleep(0.005)
+        raise RuntimeError(f"the detector node's topics were not discovered within {DISCOVERY_TIMEOUT_S} s")
+
+    def __exit__(self, *exc) -> None:
+        self.executor.shutdown(timeout_sec=5)
+        for name in ("node", "player"):
+            if hasattr(self, name):
+                getattr(self, name).destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def _on_markers(self, msg: MarkerArray) -> None:
+        stamp = stamp_ns(msg.markers[0].header) if msg.markers else -1
+        self.recorder.write(MARKERS_TOPIC, msg, self._log_time.get(stamp, stamp))
+        with self._cond:
+            self._answers[stamp] = (len(msg.markers) - 1) // 4
+            self._cond.notify_all()
+
+    def _on_overlay(self, msg: Image) -> None:
+        stamp = stamp_ns(msg.header)
+        self.recorder.write(OVERLAY_TOPIC, msg, self._log_time.get(stamp, stamp))
+        with self._cond:
+            self._overlays.add(stamp)
+            self._cond.notify_all()
+
+    def _answered(self, stamp: int) -> bool:
+        return stamp in self._answers and (self.params.overlay != "on" or stamp in self._overlays)
+
+    def feed(self, topic: str, msgtype: str, time_ns: int, raw: bytes) -> int | None:
+        publisher = self._publishers.get(topic)
+        if publisher is None:
+            return None
+        if topic != self.topics.image:
+            publisher.publish(raw)
+            return None
+        stamp = stamp_ns(open_typestore().deserialize_cdr(raw, msgtype).header)
+        self._log_time[stamp] = time_ns
+        skips_before = self._skips()
+        publisher.publish(raw)
+        self.sent += 1
+        if not self.lockstep:
+            return None
+        deadline = time.monotonic() + self.frame_timeout_s
+        with self._cond:
+            while not self._answered(stamp):
+                if self._skips() > skips_before:
+                    return None  # the node skipped this frame (bad input; its log says why)
+                if time.monotonic() > deadline:
+                    self.timeouts += 1
+                    return None
+                self._cond.wait(_POLL_S)
+            return self._answers[stamp]
+
+    def _skips(self) -> int:
+        return sum(self.node.stats.snapshot()["frames_skipped"].values())
+
+    def finish(self) -> dict:
+        if not self.lockstep:  # let the last answers arrive
+            last = -1
+            while len(self._answers) != last:
+                last = len(self._answers)
+                time.sleep(DRAIN_S)
+        stats = self.node.stats.snapshot()
+        return {"frames_sent": self.sent, "frames_with_markers": len(self._answers),
+                "frames_dropped_by_node": stats["frames_dropped"], "frames_skipped": stats["frames_skipped"],
+                "frames_timed_out": self.timeouts}
