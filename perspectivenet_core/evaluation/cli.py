@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 import time
+from collections import Counter
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Sequence
@@ -40,6 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--iou-threshold", type=float, default=0.15, help="main 3D IoU threshold (default 0.15)")
     p.add_argument("--min-visibility", type=float, default=0.0, help="GT below this visibility is ignored")
     p.add_argument("--max-truncation", type=float, default=1.0, help="GT above this truncation is ignored")
+    p.add_argument("--skip-unknown-categories", action="store_true",
+                   help="--pred: count and skip records of categories our 30 classes lack (as the GT reader does) "
+                        "instead of failing")
     p.add_argument("--no-merge-bins", action="store_true", help="keep recycle_bin and garbage_bin apart")
     p.add_argument("--method", default=None, help="row label of the Table 1 layout")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -84,9 +88,12 @@ def run(args: argparse.Namespace) -> dict:
         source = {"checkpoint": str(args.checkpoint), "gravity": args.gravity,
                   "predictions": str(args.out / PREDICTIONS_JSON)}
     else:
+        skipped = Counter() if args.skip_unknown_categories else None
         predictions = read_predictions(args.pred, gt, bbox_format=args.bbox_format,
-                                       categories=_gt_categories(args.gt))
+                                       categories=_gt_categories(args.gt), skipped=skipped)
         source = {"predictions": str(args.pred), "bbox_format": args.bbox_format}
+        if skipped is not None:
+            source["skipped_unknown_categories"] = dict(sorted(skipped.items()))
     start = time.perf_counter()
     report = evaluate(gt, predictions, cfg)
     report["meta"] = {"ground_truth": str(args.gt), **source, "evaluation_s": round(time.perf_counter() - start, 3),

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -131,7 +132,8 @@ def from_detections(image_id: int, det: Any, rec: ImageRecord, source: str = "<d
     return ImagePredictions(image_id, resolved, scores, boxes2d, gt_boxes, points, depth, pitch, roll)
 
 
-def _read_record(r: FieldReader, rec: ImageRecord, bbox_format: str, categories: Mapping[int, str] | None) -> dict:
+def _read_record(r: FieldReader, rec: ImageRecord, bbox_format: str, categories: Mapping[int, str] | None,
+                 skipped: Counter | None) -> dict | None:
     if "category_name" in r.entry:
         raw = r.str("category_name")
         field = "category_name"
@@ -144,6 +146,9 @@ def _read_record(r: FieldReader, rec: ImageRecord, bbox_format: str, categories:
     else:
         r.fail("is missing (and so is category_id)", "category_name")
     name = resolve_category(raw)
+    if name is None and skipped is not None:
+        skipped[raw] += 1
+        return None
     if name is None:
         r.fail(f"= {raw!r} is a category the ground truth does not know", field)
     bbox = r.array("bbox", (4,))
@@ -185,13 +190,17 @@ def _image_camera(r: FieldReader, parsed: dict, image: dict) -> None:
 
 
 def parse_results(results: Any, gt_records: Sequence[ImageRecord], *, source: str = "<results>",
-                  bbox_format: str = "xyxy", categories: Mapping[int, str] | None = None) -> dict[int, ImagePredictions]:
+                  bbox_format: str = "xyxy", categories: Mapping[int, str] | None = None,
+                  skipped: Counter | None = None) -> dict[int, ImagePredictions]:
     """Check and convert results records (the parsed JSON list) into ImagePredictions per GT image.
 
     Args:
         results: list of dicts (see the module docstring). gt_records: the ground truth.
         source: the file name used in error messages. bbox_format: "xyxy" or "xywh".
         categories: the GT file's ``{category_id: name}``, for records without category_name.
+        skipped: if given, records of categories our classes do not have (e.g. Omni3D's
+            ``books``, which the GT reader skips too) are counted here by name instead of
+            raising; the caller reports the counts.
     Returns:
         ``{image_id: ImagePredictions}`` for every GT image (empty where no detection).
     Raises:
@@ -211,7 +220,9 @@ def parse_results(results: Any, gt_records: Sequence[ImageRecord], *, source: st
             r.where = f"record {i} (image_id {image_id})"
             if image_id not in gt:
                 r.fail(f"= {image_id} names no image of the ground truth", "image_id")
-            parsed = _read_record(r, gt[image_id], bbox_format, categories)
+            parsed = _read_record(r, gt[image_id], bbox_format, categories, skipped)
+            if parsed is None:
+                continue
             _image_camera(r, parsed, cameras[image_id])
         except DatasetFormatError as e:
             raise PredictionFormatError(str(e)) from None
@@ -259,7 +270,8 @@ def _group_by_camera(parsed: list[dict], idx: list[int]) -> dict[tuple[float, fl
 
 
 def read_predictions(path: str | Path, gt_records: Sequence[ImageRecord], *, bbox_format: str = "xyxy",
-                     categories: Mapping[int, str] | None = None) -> dict[int, ImagePredictions]:
+                     categories: Mapping[int, str] | None = None,
+                     skipped: Counter | None = None) -> dict[int, ImagePredictions]:
     """Read and check a results JSON against the ground truth (see :func:`parse_results`)."""
     path = Path(path)
     try:
@@ -268,7 +280,8 @@ def read_predictions(path: str | Path, gt_records: Sequence[ImageRecord], *, bbo
         raise PredictionFormatError(f"{path}: no such file") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise PredictionFormatError(f"{path}: not valid JSON ({e})") from None
-    return parse_results(data, gt_records, source=str(path), bbox_format=bbox_format, categories=categories)
+    return parse_results(data, gt_records, source=str(path), bbox_format=bbox_format, categories=categories,
+                         skipped=skipped)
 
 
 def detections_to_results(image_id: int, det: Any) -> list[dict]:

@@ -103,3 +103,18 @@ def test_malformed_files(tmp_path):
         read_predictions(tmp_path / "b.json", gt)
     with pytest.raises(PredictionFormatError, match=r"c\.json: no such file"):
         read_predictions(tmp_path / "c.json", gt)
+
+
+def test_unknown_categories_can_be_counted_and_skipped(tmp_path):
+    from collections import Counter
+
+    gt = [make_image(1, [make_object("chair", box_at(0, 5))])]
+    path = write_predictions(tmp_path / "p.json", [1], [dets(["chair", "chair"], [box_at(0, 5), box_at(1, 5)], [0.9, 0.8])])
+    records = json.loads(path.read_text())
+    records[1]["category_name"] = "books"  # an Omni3D category without a counterpart
+    path.write_text(json.dumps(records))
+    with pytest.raises(PredictionFormatError, match=r"record 1 \(image_id 1\): field 'category_name' = 'books'"):
+        read_predictions(path, gt)
+    skipped = Counter()
+    read = read_predictions(path, gt, skipped=skipped)
+    assert skipped == {"books": 1} and read[1].class_names == ["chair"]
