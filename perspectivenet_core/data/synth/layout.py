@@ -38,7 +38,9 @@ THEMES: dict[str, dict[str, float]] = {
 THEME_WEIGHTS: dict[str, float] = {"bedroom": 1.2, "office": 1.3, "living": 1.2, "bathroom": 0.6, "classroom": 0.8,
                                    "dining": 0.9}
 #: Categories placed with their back against a wall (else: free-standing on the floor).
-AGAINST_WALL = {"bed", "dresser", "bookshelf", "shelf", "cabinet", "toilet", "night_stand", "drawer", "sofa"}
+AGAINST_WALL = {"bed", "dresser", "bookshelf", "shelf", "cabinet", "toilet", "night_stand", "drawer", "sofa", "sink"}
+#: Share of those placed against a wall (the rest stand free, anywhere in the view).
+AGAINST_WALL_PROB = 0.9
 #: Categories hung on walls.
 ON_WALL = {"picture", "painting", "whiteboard"}
 #: Small objects that may stand on top of furniture, and the furniture that may carry them.
@@ -57,6 +59,10 @@ ON_FURNITURE: dict[str, tuple[str, ...]] = {
     "sofa": ("pillow", "pillow"),
     "sofa_chair": ("pillow",),
 }
+#: Furniture put down to carry a table lamp or a counter basin drawn as a primary object.
+CARRIERS: dict[str, tuple[str, ...]] = {"lamp": ("night_stand", "endtable", "dresser"), "sink": ("cabinet",)}
+#: place_primary's answer for a small object that needs something to stand on.
+NEEDS_CARRIER = -2
 #: Tries per object before giving up on it.
 TRIES = 25
 
@@ -117,6 +123,8 @@ class Composer:
         """Place one primary object of ``cat`` and its dependents; its index or −1."""
         r = self.rng
         idx = self.place_primary(cat)
+        if idx == NEEDS_CARRIER:
+            return self.place_carried(cat)
         if idx < 0:
             return -1
         if cat == "desk":
@@ -146,10 +154,10 @@ class Composer:
         r, lay = self.rng, self.layout
         room, cam = lay.room, lay.camera
         model = build_object(cat, r)
-        if cat in ("lamp", "sink") and model.extents[1] < 0.5:  # table lamp / counter basin: needs a carrier
-            return -1
+        if cat in CARRIERS and model.extents[1] < 0.5:  # table lamp / counter basin
+            return NEEDS_CARRIER
         for _ in range(TRIES):
-            if cat in ON_WALL or (cat in AGAINST_WALL and r.random() < 0.85):
+            if cat in ON_WALL or (cat in AGAINST_WALL and r.random() < AGAINST_WALL_PROB):
                 wall, along = lay.wall_point_in_view(r)
                 along += r.normal(0, 0.3)
                 bottom = None
@@ -173,6 +181,20 @@ class Composer:
             if idx >= 0:
                 return idx
         return -1
+
+    def place_carried(self, cat: str) -> int:
+        """A table lamp or a basin on existing furniture that can carry it, or on new furniture."""
+        r, lay = self.rng, self.layout
+        carriers = CARRIERS[cat]
+        found = [i for i, o in enumerate(lay.objects) if o.category in carriers or
+                 (cat == "lamp" and o.category in ("desk", "table", "cabinet", "shelf"))]
+        if found and r.random() < 0.6:
+            parent = found[int(r.integers(len(found)))]
+        else:
+            parent = self.place_primary(carriers[int(r.integers(len(carriers)))])
+            if parent < 0:
+                return -1
+        return self.place_on(cat, parent, u=r.random(), w=r.uniform(0.3, 0.7), rel_yaw=r.normal(0, 0.1))
 
     def place_relative(self, cat: str, anchor: int, *, side: int, face: float, prob: float) -> int:
         """Put ``cat`` on the floor next to ``anchor``.

@@ -111,11 +111,16 @@ def keys(base, q, axis, size, phase):
 
 
 def board(base, q, axis, size, phase):
-    """Whiteboard with a few faint marker strokes."""
+    """Whiteboard with a few rows of handwriting-like marker dashes and a sketch line."""
     u, v = _face_uv(q, axis)
-    stroke = np.abs(np.sin(u * 11.0 + phase) * 0.3 - v - 0.2 * np.sin(phase)) < 0.006
-    ink = np.array([0.15, 0.25, 0.6], dtype=np.float32)[:, None]
-    return np.where(stroke[None], ink, base).astype(np.float32)
+    row = np.floor(v / 0.09)
+    written = (_hash(row * 3.1 + phase) < 0.45) & (np.abs(v - (row + 0.5) * 0.09) < 0.012)
+    dash = np.sin(u * 70.0 + 5.0 * _hash(row + phase)) > -0.2
+    left = u < (_hash(row * 7.7 + phase) - 0.3) * size[0]
+    sketch = np.abs(np.sin(u * 4.0 + phase) * 0.12 - v + 0.25 * size[1] * (_hash(phase) - 0.5)) < 0.007
+    ink = np.where(_hash(phase * 1.7) < 0.5, np.float32(0.2), np.float32(0.6))
+    colour = np.stack([np.full_like(u, 0.15), np.full_like(u, 0.2), ink])
+    return np.where(((written & dash & left) | sketch)[None], colour, base).astype(np.float32)
 
 
 def cardboard(base, q, axis, size, phase):
