@@ -38,8 +38,11 @@ def norm_layer(cfg: ModelConfig) -> Callable[[int], nn.Module]:
     return FrozenBatchNorm2d
 
 
-def build_backbone(cfg: ModelConfig) -> tuple[BackboneWithFPN, AnchorGenerator, list[str]]:
+def build_backbone(cfg: ModelConfig, *, load_weights: bool = True
+                   ) -> tuple[BackboneWithFPN, AnchorGenerator, list[str]]:
     """Trunk + FPN, the matching anchor generator and the FPN levels RoIAlign pools from.
+
+    ``load_weights=False`` skips ``cfg.backbone_weights`` (a checkpoint's state dict follows).
 
     Returns:
         (backbone with ``out_channels == cfg.fpn_channels``, anchor generator, featmap names)
@@ -48,10 +51,12 @@ def build_backbone(cfg: ModelConfig) -> tuple[BackboneWithFPN, AnchorGenerator, 
     ratios = tuple(cfg.aspect_ratios)
     if cfg.backbone == "mobilenet_v3_large":
         trunk = mobilenet_v3_large(weights=None, norm_layer=norm).features
-        _load_weights(trunk, cfg.backbone_weights, prefix="features.")
-        # The two last strided stages (stride 16 and 32), as torchvision's mobilenet_backbone.
-        stages = [i for i, block in enumerate(trunk) if getattr(block, "_is_cn", False)] + [len(trunk) - 1]
-        chosen = stages[-2:]
+        _load_weights(trunk, cfg.backbone_weights if load_weights else None, prefix="features.")
+        # Outputs of the stride-16 and stride-32 stages: the block before the last strided block
+        # (``_is_cn``) and the last block. (torchvision's mobilenet_backbone returns the first and
+        # last block of the stride-32 stage, i.e. two stride-32 maps.)
+        last_strided = [i for i, block in enumerate(trunk) if getattr(block, "_is_cn", False)][-1]
+        chosen = [last_strided - 1, len(trunk) - 1]
         backbone = BackboneWithFPN(
             trunk, {str(i): str(k) for k, i in enumerate(chosen)}, [trunk[i].out_channels for i in chosen],
             cfg.fpn_channels, norm_layer=norm,
@@ -60,7 +65,7 @@ def build_backbone(cfg: ModelConfig) -> tuple[BackboneWithFPN, AnchorGenerator, 
         anchors = AnchorGenerator((tuple(cfg.anchor_sizes),) * 3, (ratios,) * 3)
     else:
         trunk = getattr(resnet, cfg.backbone)(weights=None, norm_layer=norm)
-        _load_weights(trunk, cfg.backbone_weights, prefix="", skip=("fc.",))
+        _load_weights(trunk, cfg.backbone_weights if load_weights else None, prefix="", skip=("fc.",))
         stage2 = trunk.inplanes // 8  # channels of layer1's output (64 for basic blocks, 256 bottleneck)
         backbone = BackboneWithFPN(
             trunk, RESNET_RETURN_LAYERS, [stage2 * 2**i for i in range(4)], cfg.fpn_channels, norm_layer=norm
@@ -87,7 +92,7 @@ def _load_weights(module: nn.Module, path: str | None, *, prefix: str, skip: tup
     else:
         state = torch.load(file, map_location="cpu", weights_only=True)
     state = {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix) and not k.startswith(skip)}
-    own = module.state_dict()
+    own = {k: v for k, v in module.state_dict().items() if not k.startswith(skip)}
     # FrozenBatchNorm2d has no batch counter; a BatchNorm checkpoint's counters are not weights.
     state = {k: v for k, v in state.items() if k in own or not k.endswith("num_batches_tracked")}
     missing = sorted(set(own) - set(state))
@@ -99,5 +104,6 @@ def _load_weights(module: nn.Module, path: str | None, *, prefix: str, skip: tup
     bad = [k for k in own if own[k].shape != state[k].shape]
     if bad:
         raise ValueError(f"backbone_weights {str(file)!r}: shape mismatch at {bad[:5]}")
-    module.load_state_dict(state, strict=True)
+    result = module.load_state_dict(state, strict=False)
+    assert not result.unexpected_keys and set(result.missing_keys) <= set(module.state_dict()) - set(own)
 

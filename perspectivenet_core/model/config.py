@@ -92,7 +92,7 @@ class ModelConfig:
 
     # --- perspective-point branch
     pp_branch: PPBranch = "template"  # templates (paper), heatmaps (Mask R-CNN keypoint style), or none (S1)
-    num_templates: int = 8  # K templates per class (a few viewpoint modes per class at small cost)
+    num_templates: int = 8  # K templates per class: a few viewpoint modes per class (front/side/corner views) at small cost (C·K·18 outputs)
     heatmap_roi_size: int = 14  # RoIAlign size of the heatmap branch (of the extended RoI)
     heatmap_conv_dims: tuple[int, ...] = (512,) * 8  # conv layers of the heatmap head (KeypointRCNNHeads)
 
@@ -147,11 +147,13 @@ class ModelConfig:
 
     @classmethod
     def compact(cls, **overrides: Any) -> ModelConfig:
-        """A network for a 2-core CPU at 640×480 (see bench/bench_model.py for its latency).
+        """A network for a 2-core CPU at 640×480 (latency: bench/bench_model.py).
 
-        MobileNetV3-Large-FPN (torchvision's light detection trunk: stride-16/32 levels plus
-        max-pool), 128-channel FPN, FC 256, input short side 480 (native for 640×480 frames,
-        so no resize), 300 proposals at test time, 16 templates' worth of width saved by K=4.
+        MobileNetV3-Large-FPN (strides 16 and 32 + a max-pool level), 128-channel FPN, FC 256,
+        short side 480 (a 640×480 frame is not resized), 300 proposals at test time, K = 4
+        templates. Measured on the shared 2-core machine, one thread, 100 detections (worst
+        case): ≈ 0.2 s CPU per frame; a ResNet-18-FPN-128 variant took ≈ 0.58 s, too slow for
+        the ≤ 0.3 s budget. Stride 16 is its finest level, so objects below ~32 px suffer.
         """
         base = dict(
             backbone="mobilenet_v3_large", fpn_channels=128, fc_dim=256, min_size=480, max_size=640,

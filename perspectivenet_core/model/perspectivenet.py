@@ -29,6 +29,25 @@ from .roi_heads import LossSwitches, PerspectiveRoIHeads
 TARGET_KEYS = ("boxes", "labels", "boxes3d", "points", "K", "pitch", "roll", "ignore")
 
 
+class ResizeTransform(GeneralizedRCNNTransform):
+    """torchvision's transform whose ``min_size`` may also be set to a plain int (e.g. ``= 480``).
+
+    torchvision keeps ``min_size`` as a tuple (training picks one at random, eval uses the
+    last); an int assigned after build is wrapped into a 1-tuple.
+    """
+
+    @property
+    def min_size(self) -> tuple[int, ...]:
+        return self._min_size
+
+    @min_size.setter
+    def min_size(self, value: int | tuple[int, ...]) -> None:
+        sizes = (value,) if isinstance(value, (int, float)) else tuple(value)
+        if not sizes or min(sizes) < 1:
+            raise ValueError(f"transform.min_size must be a positive int or tuple of them; got {value!r}")
+        self._min_size = tuple(int(s) for s in sizes)
+
+
 class IgnoreAwareRPN(RegionProposalNetwork):
     """torchvision RPN whose anchors overlapping ignored objects are neither positive nor negative.
 
@@ -172,13 +191,16 @@ class PerspectiveNet(nn.Module):
         }
 
 
-def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None) -> PerspectiveNet:
+def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None, *,
+                load_backbone_weights: bool = True) -> PerspectiveNet:
     """Build a randomly initialised PerspectiveNet (trunk optionally from ``cfg.backbone_weights``).
 
     Args:
         cfg: the configuration.
-        class_mean_sizes (Tensor[C, 3] or None): mean (dx, dy, dz) per class from the training
-            annotations (``data.dataset.class_mean_sizes``); None → ``categories.typical_extents()``.
+        class_mean_sizes (Tensor[C, 3] or array or None): mean (dx, dy, dz) per class from the
+            training annotations (``data.dataset.class_mean_sizes``); None → ``categories.typical_extents()``.
+        load_backbone_weights: read ``cfg.backbone_weights`` (pass False when a checkpoint's state
+            dict is loaded next: the file named at training time need not exist any more).
     """
     if class_mean_sizes is None:
         class_mean_sizes = torch.as_tensor(typical_extents(), dtype=torch.float32)
@@ -186,7 +208,7 @@ def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None) -> Per
     if tuple(class_mean_sizes.shape) != (cfg.num_classes, 3):
         raise ValueError(f"class_mean_sizes must have shape ({cfg.num_classes}, 3) for num_classes="
                          f"{cfg.num_classes}; got {tuple(class_mean_sizes.shape)}")
-    backbone, anchors, names = build_backbone(cfg)
+    backbone, anchors, names = build_backbone(cfg, load_weights=load_backbone_weights)
     ch, S, D, C = cfg.fpn_channels, cfg.roi_size, cfg.fc_dim, cfg.num_classes
     rpn = IgnoreAwareRPN(
         anchors, RPNHead(ch, anchors.num_anchors_per_location()[0]), cfg.rpn_fg_iou_thresh, cfg.rpn_bg_iou_thresh,
@@ -215,7 +237,7 @@ def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None) -> Per
         weights=cfg.loss,
         switches=LossSwitches(use_pp_loss=cfg.use_pp_loss, use_consistency_loss=cfg.use_consistency_loss),
     )
-    transform = GeneralizedRCNNTransform(cfg.min_size, cfg.max_size, list(cfg.image_mean), list(cfg.image_std))
+    transform = ResizeTransform(cfg.min_size, cfg.max_size, list(cfg.image_mean), list(cfg.image_std))
     return PerspectiveNet(
         transform=transform, backbone=backbone, rpn=rpn, roi_heads=roi_heads,
         camera_head=CameraHead(ch, D, cfg.pitch_bins, cfg.roll_bins) if cfg.camera_head else None,

@@ -23,7 +23,7 @@ from torch import Tensor, nn
 from torchvision.models.detection.roi_heads import RoIHeads, fastrcnn_loss, keypointrcnn_loss
 from torchvision.ops import MultiScaleRoIAlign
 
-from ..geometry import backproject, denormalize_points, normalize_points
+from ..geometry import backproject, denormalize_points, normalize_points, perspective_points
 from . import losses as L
 from .coder import BinResidualCoder, decode_size, encode_size
 from .config import LossConfig
@@ -199,7 +199,8 @@ class PerspectiveRoIHeads(RoIHeads):
         out = self.forward_3d(features, pooled, boxes, image_shapes, classes, K, pitch, roll,
                               class_mean_sizes[classes])
         counts = [len(b) for b in boxes]
-        points = out["points_px"] if "points" in out else _centre_only(out["points_px"], out["boxes3d"], K, pitch, roll)
+        # S1 has no perspective branch: its points are the projection of its 3D box.
+        points = out["points_px"] if "points" in out else perspective_points(out["boxes3d"], K, pitch, roll)
         result = [
             {"boxes": b, "labels": lab, "scores": s, "points": p, "boxes3d": b3}
             for b, lab, s, p, b3 in zip(boxes, labels, scores, points.split(counts), out["boxes3d"].split(counts))
@@ -221,10 +222,3 @@ def _per_roi(cameras: list[dict[str, Tensor]], counts: list[int], like: Tensor) 
 
     return rep("K", (3, 3)), rep("pitch", ()), rep("roll", ())
 
-
-def _centre_only(centre_px: Tensor, boxes3d: Tensor, K: Tensor, pitch: Tensor, roll: Tensor) -> Tensor:
-    """S1 has no perspective branch: report the projection of its 3D box (centre point kept as predicted)."""
-    from ..geometry import perspective_points
-
-    pts = perspective_points(boxes3d, K, pitch, roll)
-    return torch.cat([centre_px, pts[:, 1:]], 1)

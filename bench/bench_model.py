@@ -1,0 +1,148 @@
+"""Latency of PerspectiveNet against torchvision's FasterRCNN with the same backbone and input.
+
+For each preset: both models randomly initialised, same backbone, RPN and box-head settings
+and the same 640×480 input; eval latency (median of N) and one training step (forward +
+backward on a batch of two images with two objects each). The two models are timed in
+alternation, so load from other processes hits both alike. Detections are forced to the
+worst case (score threshold 0, so every image keeps ``box_detections_per_img`` boxes for
+the perspective/3D branches).
+
+Usage::
+
+    python bench/bench_model.py [--presets paper compact] [--n 5] [--train-n 2] [--threads 2] [--out f.json]
+
+Prints a JSON of the figures (seconds) and the ratios PerspectiveNet / FasterRCNN: wall-clock
+medians (``*_s``) and process CPU-time medians (``*_cpu_s``, all threads summed). On a shared
+machine the CPU times of a ``--threads 1`` run are the steadier estimate of unloaded latency.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from torchvision.models.detection import FasterRCNN  # noqa: E402
+from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead  # noqa: E402
+from torchvision.ops import MultiScaleRoIAlign  # noqa: E402
+
+from perspectivenet_core.geometry import perspective_points  # noqa: E402
+from perspectivenet_core.model import ModelConfig, build_model  # noqa: E402
+from perspectivenet_core.model.backbone import build_backbone  # noqa: E402
+
+WIDTH, HEIGHT = 640, 480
+K = torch.tensor([[520.0, 0.0, 319.5], [0.0, 520.0, 239.5], [0.0, 0.0, 1.0]])
+
+
+def faster_rcnn(cfg: ModelConfig) -> FasterRCNN:
+    """torchvision FasterRCNN with PerspectiveNet's backbone, RPN and 2D box branch settings."""
+    backbone, anchors, names = build_backbone(cfg)
+    S, ch = cfg.roi_size, cfg.fpn_channels
+    return FasterRCNN(
+        backbone, min_size=cfg.min_size, max_size=cfg.max_size, image_mean=list(cfg.image_mean),
+        image_std=list(cfg.image_std), rpn_anchor_generator=anchors,
+        rpn_pre_nms_top_n_train=cfg.rpn_pre_nms_top_n_train, rpn_pre_nms_top_n_test=cfg.rpn_pre_nms_top_n_test,
+        rpn_post_nms_top_n_train=cfg.rpn_post_nms_top_n_train, rpn_post_nms_top_n_test=cfg.rpn_post_nms_top_n_test,
+        rpn_batch_size_per_image=cfg.rpn_batch_size_per_image, box_roi_pool=MultiScaleRoIAlign(names, S, cfg.sampling_ratio),
+        box_head=TwoMLPHead(ch * S * S, cfg.fc_dim), box_predictor=FastRCNNPredictor(cfg.fc_dim, cfg.num_classes + 1),
+        box_score_thresh=0.0, box_nms_thresh=cfg.box_nms_thresh, box_detections_per_img=cfg.box_detections_per_img,
+        box_batch_size_per_image=cfg.box_batch_size_per_image,
+    )
+
+
+def targets() -> list[dict[str, torch.Tensor]]:
+    boxes3d = torch.tensor([[-0.6, 0.4, 3.0, 0.8, 0.9, 0.6, 0.4], [0.8, 0.3, 4.5, 1.2, 0.8, 0.6, -0.8]])
+    pitch, roll = torch.tensor(0.15), torch.tensor(0.02)
+    pts = perspective_points(boxes3d, K, pitch, roll)
+    boxes = torch.cat([pts.amin(1), pts.amax(1)], -1)
+    t = {"boxes": boxes, "labels": torch.tensor([3, 7]), "boxes3d": boxes3d, "points": pts, "K": K,
+         "pitch": pitch, "roll": roll, "ignore": torch.zeros(2, dtype=torch.bool)}
+    return [t, dict(t)]
+
+
+def _time(fn, cpu: list[float]) -> float:
+    """Wall seconds of ``fn()``; its process CPU seconds (all threads) are appended to ``cpu``."""
+    c, t = time.process_time(), time.perf_counter()
+    fn()
+    cpu.append(time.process_time() - c)
+    return time.perf_counter() - t
+
+
+def bench_preset(name: str, n: int, train_n: int) -> dict[str, float]:
+    cfg = getattr(ModelConfig, name)()
+    torch.manual_seed(0)
+    pnet, frcnn = build_model(cfg), faster_rcnn(cfg)
+    pnet.roi_heads.score_thresh = 0.0
+    image = [torch.rand(3, HEIGHT, WIDTH)]
+    cams = [{"K": K, "pitch": torch.tensor(0.15), "roll": torch.tensor(0.02)}]
+
+    def infer(model, *args):
+        with torch.inference_mode():
+            return model(image, *args)
+
+    pnet.eval()
+    frcnn.eval()
+    for _ in range(2):  # warm-up
+        infer(pnet, None, cams), infer(frcnn)
+    p_eval, f_eval, p_eval_cpu, f_eval_cpu = [], [], [], []
+    for _ in range(n):
+        p_eval.append(_time(lambda: infer(pnet, None, cams), p_eval_cpu))
+        f_eval.append(_time(lambda: infer(frcnn), f_eval_cpu))
+    n_det = len(infer(pnet, None, cams)[0]["boxes"])
+
+    pnet.train()
+    pnet.set_consistency_losses(True)
+    frcnn.train()
+    imgs, tg = [torch.rand(3, HEIGHT, WIDTH) for _ in range(2)], targets()
+    ftg = [{"boxes": t["boxes"], "labels": t["labels"]} for t in tg]
+
+    def step(model, t):
+        model.zero_grad(set_to_none=True)
+        sum(model(imgs, t).values()).backward()
+
+    step(pnet, tg), step(frcnn, ftg)  # warm-up
+    p_train, f_train, p_train_cpu, f_train_cpu = [], [], [], []
+    for _ in range(train_n):
+        p_train.append(_time(lambda: step(pnet, tg), p_train_cpu))
+        f_train.append(_time(lambda: step(frcnn, ftg), f_train_cpu))
+    med = statistics.median
+    return {
+        "perspectivenet_eval_s": med(p_eval), "fasterrcnn_eval_s": med(f_eval),
+        "eval_ratio": med(p_eval) / med(f_eval), "detections_per_image": n_det,
+        "perspectivenet_train_step_s": med(p_train), "fasterrcnn_train_step_s": med(f_train),
+        "train_ratio": med(p_train) / med(f_train),
+        "perspectivenet_eval_cpu_s": med(p_eval_cpu), "fasterrcnn_eval_cpu_s": med(f_eval_cpu),
+        "eval_cpu_ratio": med(p_eval_cpu) / med(f_eval_cpu),
+        "perspectivenet_train_step_cpu_s": med(p_train_cpu), "fasterrcnn_train_step_cpu_s": med(f_train_cpu),
+        "train_cpu_ratio": med(p_train_cpu) / med(f_train_cpu),
+        "perspectivenet_params_M": sum(p.numel() for p in pnet.parameters()) / 1e6,
+        "fasterrcnn_params_M": sum(p.numel() for p in frcnn.parameters()) / 1e6,
+        "eval_samples": n, "train_samples": train_n,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--presets", nargs="+", default=["paper", "compact"], choices=["paper", "compact", "tiny"])
+    parser.add_argument("--n", type=int, default=5, help="eval repetitions per model (median)")
+    parser.add_argument("--train-n", type=int, default=2, help="training steps per model (median)")
+    parser.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
+    parser.add_argument("--out", type=Path, default=None, help="also write the JSON here")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    report = {"input": [WIDTH, HEIGHT], "threads": args.threads, "torch": torch.__version__,
+              "presets": {name: bench_preset(name, args.n, args.train_n) for name in args.presets}}
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
