@@ -79,7 +79,8 @@ def main() -> None:
         t_ours, ours = best_of(lambda: iou3d(a, b), args.repeat)
         t_ref, ref = best_of(lambda: shapely_iou3d(a, b), 1)
         out[f"iou3d_1000x1000_{name}"] = {
-            "seconds": round(t_ours, 4), "shapely_seconds": round(t_ref, 4), "speedup_vs_shapely": round(t_ref / t_ours, 2),
+            "seconds": round(t_ours, 4), "shapely_seconds": round(t_ref, 4),
+            "speedup_vs_shapely": round(t_ref / t_ours, 2),
             "overlapping_pairs": float((ref > 0).mean()), "max_abs_diff_vs_shapely": float(np.abs(ours - ref).max()),
         }
     gt = [random_scene(rng, i, 10) for i in range(500)]

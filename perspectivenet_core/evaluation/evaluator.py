@@ -162,7 +162,7 @@ def evaluate(gt_records: Sequence[ImageRecord], predictions: Any, config: EvalCo
         for k, arr in enumerate((pr.boxes3d[di], gt["boxes3d"][gi], pr.boxes2d[di], gt["boxes2d"][gi])):
             pair_boxes[k].append(arr)
         images.append((rec, gt, pr, gt_cls, pr_cls, di, gi))
-    all_pairs = [np.concatenate(x) for x in pair_boxes]
+    all_pairs = [np.concatenate([np.zeros((0, w))] + x) for w, x in zip((7, 7, 4, 4), pair_boxes)]
     iou3_all, iou2_all = iou3d_paired(all_pairs[0], all_pairs[1]), iou2d_paired(all_pairs[2], all_pairs[3])
 
     pairs = {"2d": [], "3d": []}

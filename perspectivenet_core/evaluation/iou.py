@@ -40,14 +40,15 @@ def _check_boxes(boxes: np.ndarray, name: str) -> np.ndarray:
     if b.ndim != 2 or b.shape[1] != 7:
         raise ValueError(f"Expected {name} to have shape (N, 7); got {b.shape}")
     if not np.isfinite(b).all():
-        raise ValueError(f"{name} contains NaN or infinity (rows {np.nonzero(~np.isfinite(b).all(1))[0][:10].tolist()})")
+        rows = np.nonzero(~np.isfinite(b).all(1))[0][:10].tolist()
+        raise ValueError(f"{name} contains NaN or infinity (rows {rows})")
     if (b[:, 3:6] < 0).any():
         raise ValueError(f"{name} has negative extents (rows {np.nonzero((b[:, 3:6] < 0).any(1))[0][:10].tolist()})")
     return b
 
 
 def _to_local(x: np.ndarray, z: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World (x, z) → the box's own frame: ``R_y(yaw)ᵀ · (p − c)``; box (P, 7) broadcast over x's trailing dim."""
+    """World (x, z) → the box's own frame: ``R_y(yaw)ᵀ · (p − c)``; box (P, 7), x and z (P, k)."""
     c, s = np.cos(box[:, 6:7]), np.sin(box[:, 6:7])
     x, z = x - box[:, 0:1], z - box[:, 2:3]
     return c * x - s * z, s * x + c * z

@@ -89,7 +89,8 @@ def _to_gt_frame(center_cam: np.ndarray, R_cam: np.ndarray, size: np.ndarray, re
     return np.concatenate([centre, size, yaw[:, None]], 1)
 
 
-def _from_level(boxes: np.ndarray, pitch: float, roll: float, rec: ImageRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _from_level(boxes: np.ndarray, pitch: float, roll: float,
+                rec: ImageRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Boxes in their own level frame → (boxes in the GT frame, camera points (N, 9, 3), depth (N,))."""
     pts_c = level_to_camera(box_points(boxes), np.array(pitch), np.array(roll)) if len(boxes) else np.zeros((0, 9, 3))
     if abs(pitch - rec.pitch) < SAME_CAMERA_TOL and abs(roll - rec.roll) < SAME_CAMERA_TOL:
@@ -124,7 +125,8 @@ def from_detections(image_id: int, det: Any, rec: ImageRecord, source: str = "<d
     for k, name in enumerate(names):
         cls = resolve_category(name)
         if cls is None:
-            raise PredictionFormatError(f"{where}: detection {k}: field 'class_names' = {name!r} is not a known category")
+            raise PredictionFormatError(
+                f"{where}: detection {k}: field 'class_names' = {name!r} is not a known category")
         resolved.append(cls)
     if (boxes3d[:, 3:6] <= 0).any():
         raise PredictionFormatError(f"{where}: field 'boxes3d' has non-positive extents")
@@ -209,7 +211,8 @@ def parse_results(results: Any, gt_records: Sequence[ImageRecord], *, source: st
     if bbox_format not in ("xyxy", "xywh"):
         raise ValueError(f"bbox_format must be 'xyxy' or 'xywh'; got {bbox_format!r}")
     if not isinstance(results, list):
-        raise PredictionFormatError(f"{source}: top level must be a list of detection records; got {type(results).__name__}")
+        raise PredictionFormatError(
+            f"{source}: top level must be a list of detection records; got {type(results).__name__}")
     gt = {rec.image_id: rec for rec in gt_records}
     per_image: dict[int, list[dict]] = {i: [] for i in gt}
     cameras: dict[int, dict] = {i: {} for i in gt}

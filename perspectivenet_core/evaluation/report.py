@@ -86,7 +86,8 @@ def markdown(report: dict, method: str = "PerspectiveNet (ours)") -> str:
     if cam["n_images"]:
         lines += ["", f"Camera ({cam['n_images']} images with a predicted pitch/roll): pitch error "
                   f"{_num(cam['pitch_deg']['mean'], '.2f')}° (median {_num(cam['pitch_deg']['median'], '.2f')}°), "
-                  f"roll error {_num(cam['roll_deg']['mean'], '.2f')}° (median {_num(cam['roll_deg']['median'], '.2f')}°)."]
+                  f"roll error {_num(cam['roll_deg']['mean'], '.2f')}° "
+                  f"(median {_num(cam['roll_deg']['median'], '.2f')}°)."]
     else:
         lines += ["", "Camera: no predicted pitch/roll in the predictions."]
     c = report["counts"]

@@ -132,6 +132,8 @@ def test_empty_predictions_and_empty_images():
     assert report["ap3d@0.15"]["per_class"] == {"chair": 0.0}
     assert report["errors"]["match_2d@0.5"]["n_pairs"] == 0
     assert report["errors"]["match_2d@0.5"]["pp_px"]["mean"] is None
+    nothing = evaluate([], {})
+    assert nothing["main"]["mAP"] is None and nothing["omni3d"]["summary"]["AP3D"] is None
 
 
 def test_ignore_rules_flag_visibility_truncation():

@@ -23,7 +23,8 @@ def shapely_iou(a, b):
     fa = box_corners(a)[:, list(BOTTOM_FACE)][..., [0, 2]]
     fb = box_corners(b)[:, list(BOTTOM_FACE)][..., [0, 2]]
     area = shapely.area(shapely.intersection(shapely.polygons(fa), shapely.polygons(fb)))
-    h = np.minimum(a[:, 1] + a[:, 4] / 2, b[:, 1] + b[:, 4] / 2) - np.maximum(a[:, 1] - a[:, 4] / 2, b[:, 1] - b[:, 4] / 2)
+    h = np.minimum(a[:, 1] + a[:, 4] / 2, b[:, 1] + b[:, 4] / 2) - \
+        np.maximum(a[:, 1] - a[:, 4] / 2, b[:, 1] - b[:, 4] / 2)
     inter = area * np.clip(h, 0, None)
     return inter / (a[:, 3:6].prod(1) + b[:, 3:6].prod(1) - inter)
 

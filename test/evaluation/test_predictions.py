@@ -109,7 +109,8 @@ def test_unknown_categories_can_be_counted_and_skipped(tmp_path):
     from collections import Counter
 
     gt = [make_image(1, [make_object("chair", box_at(0, 5))])]
-    path = write_predictions(tmp_path / "p.json", [1], [dets(["chair", "chair"], [box_at(0, 5), box_at(1, 5)], [0.9, 0.8])])
+    det = dets(["chair", "chair"], [box_at(0, 5), box_at(1, 5)], [0.9, 0.8])
+    path = write_predictions(tmp_path / "p.json", [1], [det])
     records = json.loads(path.read_text())
     records[1]["category_name"] = "books"  # an Omni3D category without a counterpart
     path.write_text(json.dumps(records))
