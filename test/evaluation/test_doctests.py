@@ -1,0 +1,15 @@
+"""Run the doctests of the evaluation modules (hand-checkable IoU, AP and error examples)."""
+import doctest
+import importlib
+
+import pytest
+
+WITH_EXAMPLES = ["iou", "ap", "errors"]
+
+
+@pytest.mark.parametrize("name", WITH_EXAMPLES)
+def test_doctests(name):
+    module = importlib.import_module(f"perspectivenet_core.evaluation.{name}")
+    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)
+    assert result.failed == 0, f"{result.failed} doctest(s) failed in {name}"
+    assert result.attempted > 0, f"{name} lost its doctest examples"
