@@ -52,6 +52,9 @@ TYPE_INFO, TYPE_IMU, TYPE_MARKERS = "sensor_msgs/msg/CameraInfo", "sensor_msgs/m
 #: Default stamp of the first frame (2023-11-14T22:13:20Z), ns.
 DEFAULT_START_NS = 1_700_000_000 * 1_000_000_000
 QOS_DEPTH = 10
+#: A frame is complete once the log time is this far past its stamp (recorded messages of one
+#: frame arrive within it; in bags from :func:`write_bag` log time equals the stamp).
+SYNC_WINDOW_NS = 500_000_000
 
 
 class BagError(ValueError):
@@ -177,8 +180,8 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None, *,
 def read_bag(path: str | Path) -> Iterator[ImageRecord]:
     """Image records of a bag written by :func:`write_bag` (or a recording with those topics).
 
-    A frame is the image and the messages sharing its header stamp; CameraInfo and
-    Imu fall back to the latest ones received. Pitch/roll come from the Imu (its frame
+    A frame is the image and the messages sharing its header stamp, logged within
+    :data:`SYNC_WINDOW_NS` of it; CameraInfo and Imu fall back to the latest ones received. Pitch/roll come from the Imu (its frame
     is taken to be the camera's), else from the first ground-truth CUBE, else 0 (warned).
     Objects come from ``/ground_truth/markers`` ns ``boxes`` CUBEs; see the module
     docstring for what a bag does not carry. ``image_id`` = frame index.
@@ -190,7 +193,7 @@ def read_bag(path: str | Path) -> Iterator[ImageRecord]:
     latest: dict[str, Any] = {}
     index = 0
     for topic, _, t, msg in iter_messages(path, (TOPIC_IMAGE, TOPIC_COMPRESSED, TOPIC_INFO, TOPIC_IMU, TOPIC_MARKERS)):
-        for s in sorted(s for s in pending if s < t):
+        for s in sorted(s for s in pending if s < t - SYNC_WINDOW_NS):
             if (rec := _frame(path, index, s, pending.pop(s), latest)) is not None:
                 index += 1
                 yield rec

@@ -134,7 +134,10 @@ def marker_array_msg(specs: list[MarkerSpec], hdr: Any):
 def _bytes(data: Any) -> np.ndarray:
     if isinstance(data, np.ndarray):
         return data.reshape(-1).view(np.uint8) if data.dtype.itemsize == 1 else data.astype(np.uint8).reshape(-1)
-    return np.frombuffer(memoryview(data).cast("B"), dtype=np.uint8)
+    try:
+        return np.frombuffer(memoryview(data).cast("B"), dtype=np.uint8)
+    except TypeError:  # a plain sequence of ints
+        return np.asarray(data, dtype=np.uint8).reshape(-1)
 
 
 def image_array_from_msg(msg: Any) -> np.ndarray:

@@ -173,3 +173,32 @@ def test_bag_without_camera_info_is_an_error(tmp_path, make_record):
         w.write(conn, 5, ts.serialize_cdr(image_msg(rec.image, header(5, FRAME)), "sensor_msgs/msg/Image"))
     with pytest.raises(BagError, match=r"bag: frame 0 \(stamp 5 ns\): no /camera/camera_info"):
         list(read_bag(tmp_path / "bag"))
+
+
+def test_recorded_bag_with_late_log_times_and_sparse_camera_info(tmp_path, records):
+    """Live recordings log messages after their stamps, in any order; CameraInfo may be sent once."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from perspectivenet_core.data.bag import _frame_messages
+    from perspectivenet_core.data.bag_messages import header
+
+    from perspectivenet_core.geometry import perspective_points
+
+    for rec in records:  # one camera: CameraInfo is only sent with the first frame
+        rec.K = records[0].K
+        for o in rec.objects:
+            o.points = perspective_points(o.box3d, rec.K, rec.pitch, rec.roll)
+    ts = open_typestore()
+    with Writer(tmp_path / "rec", version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {}
+        for i, rec in enumerate(records):
+            stamp = _stamp(i)
+            msgs = _frame_messages(rec, header(stamp, FRAME), "rgb8", None)
+            delays = {TOPIC_IMAGE: 30, TOPIC_IMU: 5, TOPIC_MARKERS: 80, TOPIC_INFO: 90}  # ms after the stamp
+            for topic, msgtype, msg in sorted(msgs, key=lambda m: delays[m[0]]):
+                if topic == TOPIC_INFO and i > 0:
+                    continue
+                if topic not in conns:
+                    conns[topic] = w.add_connection(topic, msgtype, typestore=ts)
+                w.write(conns[topic], stamp + delays[topic] * 1_000_000, ts.serialize_cdr(msg, msgtype))
+    assert_frames_match(records, list(read_bag(tmp_path / "rec")))
