@@ -21,7 +21,10 @@ _CONVERT_TOL = 2 * ALIGN_TOL
 def _fields(a: FieldReader, strict: bool):
     """(center_cam, dimensions, R_cam) or None when unusable (only allowed if not strict)."""
     if strict:
-        return a.array("center_cam", (3,)), a.array("dimensions", (3,)), a.array("R_cam", (3, 3))
+        dims = a.array("dimensions", (3,))
+        if (dims <= 0).any():
+            a.fail(f"must be positive extents [w, h, l] in metres; got {dims.tolist()}", "dimensions")
+        return a.array("center_cam", (3,)), dims, a.array("R_cam", (3, 3))
     parts = a.try_array("center_cam", (3,)), a.try_array("dimensions", (3,)), a.try_array("R_cam", (3, 3))
     return None if any(p is None for p in parts) else parts
 

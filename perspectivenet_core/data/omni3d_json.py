@@ -285,6 +285,8 @@ def _read_image(r: FieldReader, anns: list[FieldReader], categories: dict[int, s
     if width <= 0 or height <= 0:
         raise DatasetFormatError(f"{r.path}: {r.where}: fields 'width'/'height' must be > 0; got {width}×{height}")
     K = r.array("K", (3, 3))
+    if K[0, 0] <= 0 or K[1, 1] <= 0 or not np.allclose(K[2], [0, 0, 1]):
+        r.fail(f"is not a camera matrix (fx, fy > 0, last row 0 0 1): {K.tolist()}", "K")
     file_name = r.str("file_path") if "file_path" in r.entry else r.str("file_name")
     kept, names = [], []
     for a in anns:
