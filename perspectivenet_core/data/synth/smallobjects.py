@@ -38,7 +38,7 @@ def lamp(b: PartBuilder, W: float, H: float, D: float) -> None:
     r = b.rng
     metal = b.slot("metal", METAL, "metal")
     shade = b.slot("shade", FABRIC, "lampshade")
-    sh = H * r.uniform(0.25, 0.4)
+    sh = min(H * r.uniform(0.25, 0.4), r.uniform(0.22, 0.35))
     bw = W * r.uniform(0.4, 0.6)
     b.box(-bw / 2, bw / 2, 0.0, 0.03, -bw / 2, bw / 2, metal)
     pw = min(0.03, W * 0.08)
