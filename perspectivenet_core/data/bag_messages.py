@@ -181,6 +181,11 @@ def image_from_msg(msg: Any) -> np.ndarray:
         if pix.dtype != np.uint8:
             pix = np.round(pix / 257.0).astype(np.uint8)
         return np.repeat(pix[..., None], 3, axis=2)
+    # Slices, not fancy indexing (several times faster on a 640×480 stream); same values.
+    if order == (0, 1, 2):
+        return pix if pix.shape[-1] == 3 else np.ascontiguousarray(pix[..., :3])  # pix is a fresh copy
+    if order == (2, 1, 0):
+        return np.ascontiguousarray(pix[..., 2::-1])
     return np.ascontiguousarray(pix[..., list(order)])
 
 
