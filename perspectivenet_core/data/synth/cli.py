@@ -150,15 +150,18 @@ def main(argv: list[str] | None = None) -> int:
     from ..omni3d_json import read_dataset, write_dataset
 
     records = _records(args, config, out)
-    if args.format in ("json", "both"):
-        json_path = write_dataset(out, records, name=JSON_NAME)
-        print(f"wrote {json_path}")
-        if args.format == "both":  # the bag re-reads the written images, so scenes are not held in memory
-            write_bag(out / BAG_DIR, read_dataset(json_path), root=out)
+    try:
+        if args.format in ("json", "both"):
+            json_path = write_dataset(out, records, name=JSON_NAME)
+            print(f"wrote {json_path}")
+            if args.format == "both":  # the bag re-reads the written images: scenes are not held in memory
+                write_bag(out / BAG_DIR, read_dataset(json_path), root=out)
+                print(f"wrote {out / BAG_DIR}")
+        else:
+            write_bag(out / BAG_DIR, records)
             print(f"wrote {out / BAG_DIR}")
-    else:
-        write_bag(out / BAG_DIR, records)
-        print(f"wrote {out / BAG_DIR}")
+    except OSError as e:  # disk full, folder removed while writing, ...
+        parser.exit(1, f"{parser.prog}: error: writing to {out} failed: {e}\n")
     return 0
 
 

@@ -64,3 +64,20 @@ def test_small_run_writes_json_bag_previews_and_stats(tmp_path):
     summary = json.loads(stats.stdout[: stats.stdout.rindex("}") + 1])
     assert summary["images"] == 3 and summary["objects"] > 0
     assert (out / "stats.png").stat().st_size > 1000
+
+
+def test_bag_only_run_streams_scenes_into_a_readable_bag(tmp_path):
+    from perspectivenet_core.data.bag import read_bag
+    from perspectivenet_core.data.synth.cli import main
+
+    out = tmp_path / "bagrun"
+    assert main(["--out", str(out), "--num", "2", "--seed", "5", "--size", "160x120", "--format", "bag",
+                 "--workers", "1"]) == 0
+    assert not (out / "synthrooms.json").exists()
+    frames = list(read_bag(out / "bag"))
+    assert len(frames) == 2
+    for frame, seed in zip(frames, (5, 6)):
+        want = generate_scene(seed, SynthConfig(size=(160, 120)))
+        np.testing.assert_array_equal(frame.load_image(), want.image)
+        np.testing.assert_allclose(frame.K, want.K)
+        assert sorted(o.category for o in frame.objects) == sorted(o.category for o in want.objects)
