@@ -100,27 +100,30 @@ def detection_markers(
     centres = level_to_camera(boxes3d[:, None, :3], pitch, roll)[:, 0]
     corners = level_to_camera(box_corners(boxes3d), pitch, roll)
     pts = level_to_camera(box_points(boxes3d), pitch, roll)
+    # Python floats via tolist() once (per-element float() in loops dominated a 20-object frame).
+    edge_points = corners[:, [j for e in EDGES for j in e]].tolist()
+    tops = corners[:, :4].mean(1).tolist()
+    centres, quats, sizes, pts = centres.tolist(), quats.tolist(), boxes3d[:, 3:6].tolist(), pts.tolist()
     for i in range(n):
         color = class_color(int(idx[i]))
-        centre = tuple(float(v) for v in centres[i])
         specs.append(MarkerSpec(
-            ns=NS_BOXES, id=i, type=CUBE, position=centre, orientation=tuple(float(v) for v in quats[i]),
-            scale=tuple(float(v) for v in boxes3d[i, 3:6]), color=color[:3] + (CUBE_ALPHA,),
+            ns=NS_BOXES, id=i, type=CUBE, position=tuple(centres[i]), orientation=tuple(quats[i]),
+            scale=tuple(sizes[i]), color=color[:3] + (CUBE_ALPHA,),
             text=cube_text(class_names[i], float(scores[i])),
         ))
         specs.append(MarkerSpec(
             ns=NS_EDGES, id=i, type=LINE_LIST, scale=(LINE_WIDTH, 0.0, 0.0), color=color,
-            points=[tuple(float(v) for v in corners[i, j]) for e in EDGES for j in e],
+            points=[tuple(p) for p in edge_points[i]],
         ))
-        top = corners[i, :4].mean(0)
+        top = tops[i]
         specs.append(MarkerSpec(
             ns=NS_LABELS, id=i, type=TEXT_VIEW_FACING, color=color, scale=(0.0, 0.0, TEXT_HEIGHT),
-            position=(float(top[0]), float(top[1]) - TEXT_HEIGHT, float(top[2])),
+            position=(top[0], top[1] - TEXT_HEIGHT, top[2]),
             text=f"{class_names[i]} {float(scores[i]):.2f}",
         ))
         specs.append(MarkerSpec(
             ns=NS_POINTS, id=i, type=SPHERE_LIST, scale=(SPHERE_SIZE,) * 3, color=color,
-            points=[tuple(float(v) for v in p) for p in pts[i]],
+            points=[tuple(p) for p in pts[i]],
         ))
     return specs
 
