@@ -1,4 +1,4 @@
-"""Room fixtures that are rendered but never annotated: doors and windows.
+"""Room fixtures that are rendered but never annotated: doors, windows, the ceiling light.
 
 They occlude and are occluded like any object (so visibility stays exact), but
 their pixels belong to the background (−1) in the instance mask.
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .palettes import METAL, PLAIN, WINDOW, WOOD
+from .palettes import GLOW, METAL, PLAIN, WINDOW, WOOD
 from .parts import ObjectModel, PartBuilder
 
 #: Fixtures per scene (inclusive range).
@@ -42,4 +42,15 @@ def window(rng: np.random.Generator) -> ObjectModel:
         b.box(x0, x1, 0.0, H, D / 2 - 0.04, D / 2 - 0.01, frame)
     b.box(-W / 2, W / 2, H - f, H, D / 2 - 0.04, D / 2 - 0.01, frame)
     b.box(-W / 2 - 0.05, W / 2 + 0.05, -0.03, f, -D / 2, D / 2 - 0.01, frame)
+    return b.finish()
+
+
+def ceiling_light(rng: np.random.Generator) -> ObjectModel:
+    """A flat ceiling fixture: a mounting plate and a glowing diffuser (its top at the ceiling)."""
+    b = PartBuilder("ceiling_light", rng)
+    W = rng.uniform(0.25, 0.5)
+    plate = b.slot("plate", PLAIN, "ceramic")
+    glow = b.slot("glow", GLOW, "lampshade")
+    b.box(-W / 2, W / 2, 0.05, 0.07, -W / 2, W / 2, plate)
+    b.box(-W * 0.45, W * 0.45, 0.0, 0.05, -W * 0.45, W * 0.45, glow)
     return b.finish()

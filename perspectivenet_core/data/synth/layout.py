@@ -63,6 +63,9 @@ ON_FURNITURE: dict[str, tuple[str, ...]] = {
 CARRIERS: dict[str, tuple[str, ...]] = {"lamp": ("night_stand", "endtable", "dresser"), "sink": ("cabinet",)}
 #: place_primary's answer for a small object that needs something to stand on.
 NEEDS_CARRIER = -2
+#: At most this many primary objects of these classes per scene (one room rarely has four toilets).
+MAX_PER_SCENE: dict[str, int] = {"toilet": 2, "sink": 2, "bed": 2, "sofa": 2, "whiteboard": 2, "dresser": 2,
+                                 "bookshelf": 3, "coffee_table": 2}
 #: Tries per object before giving up on it.
 TRIES = 25
 
@@ -94,6 +97,9 @@ class Composer:
         failures = 0
         while not self.full and failures < 8:
             cat = cats[int(r.choice(len(cats), p=p / p.sum()))]
+            if sum(o.category == cat for o in self.layout.objects) >= MAX_PER_SCENE.get(cat, 1000):
+                failures += 1
+                continue
             if self.place_group(cat) < 0:
                 failures += 1
         return self.layout.objects

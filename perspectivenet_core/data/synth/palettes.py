@@ -11,8 +11,8 @@ import numpy as np
 # Material ids: the texture function applied to a surface (see textures.py).
 PLAIN, WOOD, FABRIC, METAL, PLASTIC, PAPER, SCREEN, PHOTO, PAINT, BOOKS, CERAMIC, BOARD, CARDBOARD, KEYS = range(14)
 # Room surfaces and fixtures.
-WALL, FLOOR_TILES, FLOOR_PARQUET, FLOOR_CARPET, CEILING, WINDOW = range(14, 20)
-NUM_MATERIALS = 20
+WALL, FLOOR_TILES, FLOOR_PARQUET, FLOOR_CARPET, CEILING, WINDOW, GLOW = range(14, 21)
+NUM_MATERIALS = 21
 
 #: Base colours (linear-ish RGB in [0, 1]) per palette name.
 PALETTES: dict[str, tuple[tuple[float, float, float], ...]] = {

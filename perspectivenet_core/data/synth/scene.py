@@ -18,6 +18,7 @@ import numpy as np
 from ..records import ImageRecord
 from .annotate import annotate
 from .camera import Camera, sample_camera
+from .clutter import ceiling_light
 from .config import SynthConfig
 from .layout import Composer
 from .placement import Placed, Room
@@ -52,12 +53,12 @@ def build_scene(seed: int, config: SynthConfig | None = None) -> Scene:
     objects = Composer(rng, camera, room, config).compose()
     look = sample_look(rng)
     lights = Lights.sample(rng, room)
+    fixture = ceiling_light(rng)  # rendered, not annotated; last, so annotation indices are unchanged
+    y = room.ceiling + fixture.extents[1] / 2
+    objects = [*objects, Placed(fixture, np.array([lights.lamp_pos[0], y, lights.lamp_pos[2]], dtype=np.float64),
+                                room.yaw, annotate=False)]
     d = camera.ray_directions()
-    if objects:
-        table = PartTable.from_objects(objects)
-    else:
-        table = PartTable(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int64),
-                          np.zeros(0, np.int32), np.zeros((0, 3), np.float32), np.zeros(0, np.float32))
+    table = PartTable.from_objects(objects)
     ray = cast(camera, room, table, len(objects), d)
     rgb = shade(ray, d, table, objects, room, look, lights)
     blur = 0.0

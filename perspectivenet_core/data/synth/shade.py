@@ -25,6 +25,8 @@ SHADOW_WIDTH, SHADOW_DARK = 0.25, 0.55
 #: Room face (RoomLook order: walls left, right, back, front, floor, ceiling) of each face code
 #: ``2·axis + (coordinate > 0)`` in room coordinates (y down: +y is the floor).
 ROOM_FACE_OF_CODE = (0, 1, 5, 4, 2, 3)
+#: The ceiling light hangs this far below the ceiling and at least this far from the walls (metres).
+LAMP_BELOW_CEILING, LAMP_WALL_MARGIN = 0.08, 0.4
 #: Display gamma 2 (a square root: much cheaper than a power or a lookup, and close to sRGB's 2.2).
 
 
@@ -44,9 +46,12 @@ class Lights:
         az = rng.uniform(-math.pi, math.pi)
         el = rng.uniform(0.5, 1.2)
         sun_dir = np.array([math.cos(el) * math.sin(az), -math.sin(el), math.cos(el) * math.cos(az)], dtype=np.float32)
-        lamp_pos = np.array([rng.uniform(-1.5, 1.5), room.ceiling + 0.3, rng.uniform(1.0, 4.0)], dtype=np.float32)
+        rx, rz = room.to_room(rng.uniform(-1.5, 1.5), rng.uniform(1.0, 4.0))
+        m = LAMP_WALL_MARGIN
+        x, z = room.from_room(float(np.clip(rx, room.x0 + m, room.x1 - m)), float(np.clip(rz, room.z0 + m, room.z1 - m)))
+        lamp_pos = np.array([x, room.ceiling + LAMP_BELOW_CEILING, z], dtype=np.float32)
         tint = np.array([1.0, rng.uniform(0.93, 1.0), rng.uniform(0.82, 1.0)], dtype=np.float32)
-        return Lights(float(rng.uniform(0.22, 0.38)), sun_dir, float(rng.uniform(0.45, 0.75)), lamp_pos,
+        return Lights(float(rng.uniform(0.28, 0.42)), sun_dir, float(rng.uniform(0.45, 0.75)), lamp_pos,
                       float(rng.uniform(0.2, 0.5)), tint)
 
 
@@ -151,7 +156,7 @@ def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], 
     albedo = _rows(st.colour, code)
     _texture(albedo, materials, q, axis, k, st)
     # Lighting: hemispheric ambient, directional sun, ceiling point light with soft falloff.
-    light = np.float32(lights.ambient) * (np.float32(0.85) - np.float32(0.15) * normal[1])
+    light = np.float32(lights.ambient) * (np.float32(0.95) - np.float32(0.05) * normal[1])
     light += np.float32(lights.sun) * np.maximum(lights.sun_dir @ normal, np.float32(0.0))
     to_lamp = lights.lamp_pos[:, None] - p
     dist2 = np.einsum("ij,ij->j", to_lamp, to_lamp)

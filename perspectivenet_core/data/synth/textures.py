@@ -164,6 +164,11 @@ def window(base, q, axis, size, phase):
     return sky.astype(np.float32)
 
 
+def glow(base, q, axis, size, phase):
+    """A lit diffuser: near white, tinted by its base colour."""
+    return (0.75 + 0.25 * base).astype(np.float32)
+
+
 def plain(base, q, axis, size, phase):
     """Uniform colour."""
     return base
@@ -174,7 +179,7 @@ TEXTURES = {
     P.PLAIN: plain, P.WOOD: wood, P.FABRIC: fabric, P.METAL: metal, P.PLASTIC: plain, P.PAPER: paper,
     P.SCREEN: screen, P.PHOTO: photo, P.PAINT: paint, P.BOOKS: books, P.CERAMIC: plain, P.BOARD: board,
     P.CARDBOARD: cardboard, P.KEYS: keys, P.WALL: plain, P.FLOOR_TILES: floor_tiles,
-    P.FLOOR_PARQUET: floor_parquet, P.FLOOR_CARPET: carpet, P.CEILING: plain, P.WINDOW: window,
+    P.FLOOR_PARQUET: floor_parquet, P.FLOOR_CARPET: carpet, P.CEILING: plain, P.WINDOW: window, P.GLOW: glow,
 }
 #: Materials that emit light (screens that are on) keep part of their albedo unlit.
-EMISSIVE = {P.SCREEN, P.WINDOW}
+EMISSIVE = {P.SCREEN, P.WINDOW, P.GLOW}
