@@ -14,7 +14,9 @@ The footprint intersection is computed with Green's theorem: the boundary of the
 intersection of two convex polygons is made of the parts of A's edges inside B and
 the parts of B's edges inside A, so ``area = ½ Σ cross(start, end)`` over those parts.
 Each part is one Liang–Barsky clip of an edge against the other rectangle in that
-rectangle's own frame — fixed-size array work, vectorised over pairs, no sorting.
+rectangle's own frame — fixed-size array work, vectorised over pairs, no sorting;
+for the part ``[t0, t1]`` of the edge ``p + t·d``, ``cross(p + t0·d, p + t1·d) =
+(t1 − t0)·cross(p, d)``, and ``cross(p, d)`` is known in closed form per edge.
 An edge lying on the other rectangle's boundary line (touching or shared faces) is
 counted once: A's edge if both run the same way (shared boundary), neither if they
 run opposite ways (the rectangles only touch).
@@ -47,28 +49,31 @@ def _check_boxes(boxes: np.ndarray, name: str) -> np.ndarray:
     return b
 
 
-def _to_local(x: np.ndarray, z: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World (x, z) → the box's own frame: ``R_y(yaw)ᵀ · (p − c)``; box (P, 7), x and z (P, k)."""
-    c, s = np.cos(box[:, 6:7]), np.sin(box[:, 6:7])
-    x, z = x - box[:, 0:1], z - box[:, 2:3]
-    return c * x - s * z, s * x + c * z
+def _footprint_signs() -> tuple[np.ndarray, np.ndarray]:
+    """(sx, sz) of the footprint corners in BOTTOM_FACE order, read off geometry.box_corners."""
+    unit = box_corners(np.array([0.0, 0.0, 0.0, 2.0, 2.0, 2.0, 0.0]))[list(BOTTOM_FACE)]
+    return unit[:, 0], unit[:, 2]
 
 
-def _clipped_cross(px, pz, ox, oz, hx, hz, keep_shared: bool) -> np.ndarray:
-    """Σ over the 4 edges of ``cross(start − o, end − o)`` of the part inside the rectangle.
+#: Footprint corner signs (e f g h: counter-clockwise in (x, z)), the step to the next
+#: corner, and cross(corner, step) per edge for unit half extents (2 for a CCW rectangle).
+SX, SZ = _footprint_signs()
+_NEXT = [1, 2, 3, 0]
+DSX, DSZ = SX[_NEXT] - SX, SZ[_NEXT] - SZ
+KAPPA = SX * DSZ - SZ * DSX
+
+
+def _clip_lengths(px, pz, dx, dz, hx, hz, keep_shared: bool) -> np.ndarray:
+    """Liang–Barsky: the fraction ``t1 − t0`` of each edge ``p + t·d`` (t ∈ [0, 1]) inside
+    the rectangle ``|x| ≤ hx, |z| ≤ hz``.
 
     Args:
-        px, pz (P, 4): polygon vertices (counter-clockwise) in the rectangle's frame,
-            where the rectangle is ``|x| ≤ hx, |z| ≤ hz``; ox, oz (P, 1): the origin of
-            the cross products in that frame; hx, hz (P, 1): half extents.
+        px, pz, dx, dz (P, 4): edge starts and steps in the rectangle's frame; hx, hz (P, 1).
         keep_shared: whether an edge on the rectangle's boundary line running the same
-            way as the rectangle's edge there is kept (True for A, False for B).
+            way as the rectangle's edge there is kept (True for A's edges, False for B's).
     Returns:
-        (P,) the summed cross products. For the part ``[t0, t1]`` of the edge ``p + t·d``,
-        ``cross(p + t0·d − o, p + t1·d − o) = (t1 − t0) · cross(p − o, d)``.
+        (P, 4) in [0, 1].
     """
-    nxt = [1, 2, 3, 0]
-    dx, dz = px[:, nxt] - px, pz[:, nxt] - pz
     length = np.abs(dx) + np.abs(dz)
     t0 = np.zeros_like(px)
     t1 = np.ones_like(px)
@@ -80,7 +85,7 @@ def _clipped_cross(px, pz, ox, oz, hx, hz, keep_shared: bool) -> np.ndarray:
         lo, hi = np.minimum(ta, tb), np.maximum(ta, tb)
         parallel = np.abs(d) <= PARALLEL_TOL * length
         if parallel.any():
-            dist = (np.abs(p) - h)[parallel]  # < 0 inside the slab, > 0 outside
+            dist = (np.abs(p) - np.broadcast_to(h, p.shape))[parallel]  # < 0 inside the slab
             on_line = np.abs(dist) <= LINE_TOL
             same_way = np.sign(normal[parallel]) == np.sign(p[parallel])
             inside = (dist < -LINE_TOL) | (on_line & same_way & keep_shared)
@@ -88,33 +93,44 @@ def _clipped_cross(px, pz, ox, oz, hx, hz, keep_shared: bool) -> np.ndarray:
             hi[parallel] = np.where(inside, 1.0, 0.0)
         np.maximum(t0, lo, out=t0)
         np.minimum(t1, hi, out=t1)
-    cross = (px - ox) * dz - (pz - oz) * dx
-    return (np.clip(t1 - t0, 0.0, None) * cross).sum(1)
+    return np.clip(t1 - t0, 0.0, None)
 
 
-def footprint_intersection(a: np.ndarray, b: np.ndarray, corners_a: np.ndarray | None = None,
-                           corners_b: np.ndarray | None = None) -> np.ndarray:
+def _edges(cx, cz, ux, uz, wx, wz, hx, hz):
+    """Corners (starts) and steps of a rectangle's 4 edges: centre c, unit axes u, w, half extents (P, 1)."""
+    ax, az, bx, bz = hx * ux, hx * uz, hz * wx, hz * wz
+    px, pz = cx + SX * ax + SZ * bx, cz + SX * az + SZ * bz
+    return px, pz, DSX * ax + DSZ * bx, DSX * az + DSZ * bz
+
+
+def footprint_intersection(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Area of the intersection of the x–z footprints of paired boxes.
+
+    Green's theorem about A's centre: A's edges clipped to B (in B's frame), each part
+    weighing ``cross(corner − c_A, step) = hx·hz·κ``, plus B's edges clipped to A (in
+    A's frame), weighing ``cross(corner, step)``. In (x, z) coordinates a yaw φ acts as
+    ``[[cos φ, sin φ], [−sin φ, cos φ]]`` (R_y's x–z block), so B's frame sees A turned by
+    ``θ = yaw_a − yaw_b``.
 
     Args:
         a, b (np.ndarray[P, 7]): box pairs ``(a[i], b[i])``.
-        corners_a, corners_b (np.ndarray[P, 4, 2], optional): their footprints as
-            ``(x, z)`` of the BOTTOM_FACE corners, if already computed.
     Returns:
         np.ndarray[P] areas in m².
     """
-    if corners_a is None:
-        corners_a = box_corners(a)[:, list(BOTTOM_FACE)][..., [0, 2]]
-    if corners_b is None:
-        corners_b = box_corners(b)[:, list(BOTTOM_FACE)][..., [0, 2]]
-    # A's edges inside B, crossed about A's centre, in B's frame.
-    ax, az = _to_local(corners_a[..., 0], corners_a[..., 1], b)
-    ox, oz = _to_local(a[:, 0:1], a[:, 2:3], b)
-    s1 = _clipped_cross(ax, az, ox, oz, b[:, 3:4] / 2, b[:, 5:6] / 2, keep_shared=True)
-    # B's edges inside A, about A's centre = the origin of A's frame.
-    bx, bz = _to_local(corners_b[..., 0], corners_b[..., 1], a)
-    zero = np.zeros((len(a), 1))
-    s2 = _clipped_cross(bx, bz, zero, zero, a[:, 3:4] / 2, a[:, 5:6] / 2, keep_shared=False)
+    col = lambda x: x[:, None]
+    ca, sa, cb, sb = np.cos(a[:, 6]), np.sin(a[:, 6]), np.cos(b[:, 6]), np.sin(b[:, 6])
+    ct, st = ca * cb + sa * sb, sa * cb - ca * sb  # cos θ, sin θ
+    hxa, hza, hxb, hzb = col(a[:, 3] / 2), col(a[:, 5] / 2), col(b[:, 3] / 2), col(b[:, 5] / 2)
+    ex, ez = a[:, 0] - b[:, 0], a[:, 2] - b[:, 2]  # c_a − c_b in L
+    # A in B's frame: centre R(−yaw_b)(c_a − c_b), axes R(θ)e_x = (cos θ, −sin θ), R(θ)e_z = (sin θ, cos θ).
+    px, pz, dx, dz = _edges(col(cb * ex - sb * ez), col(sb * ex + cb * ez), col(ct), col(-st), col(st), col(ct),
+                            hxa, hza)
+    s1 = (_clip_lengths(px, pz, dx, dz, hxb, hzb, keep_shared=True) * KAPPA).sum(1) * (hxa * hza)[:, 0]
+    # B in A's frame: centre o = R(−yaw_a)(c_b − c_a), axes R(−θ)e_x = (cos θ, sin θ), R(−θ)e_z = (−sin θ, cos θ).
+    ox, oz = col(-(ca * ex - sa * ez)), col(-(sa * ex + ca * ez))
+    px, pz, dx, dz = _edges(ox, oz, col(ct), col(st), col(-st), col(ct), hxb, hzb)
+    weight = hxb * hzb * KAPPA + (ox * dz - oz * dx)  # cross(corner, step) about A's centre
+    s2 = (_clip_lengths(px, pz, dx, dz, hxa, hza, keep_shared=False) * weight).sum(1)
     area = 0.5 * (s1 + s2)
     smaller = np.minimum(a[:, 3] * a[:, 5], b[:, 3] * b[:, 5])
     # Round-off of touching footprints (≈ 1e-17 m²) is no overlap.
@@ -176,12 +192,10 @@ def iou3d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
     ii, jj = np.nonzero((height > 0) & (dist2 < (ra[:, None] + rb[None]) ** 2))
     if len(ii) == 0:
         return out
-    fa = box_corners(a)[:, list(BOTTOM_FACE)][..., [0, 2]]
-    fb = box_corners(b)[:, list(BOTTOM_FACE)][..., [0, 2]]
     vol_a, vol_b = a[:, 3:6].prod(1), b[:, 3:6].prod(1)
     for s in range(0, len(ii), CHUNK):
         i, j = ii[s:s + CHUNK], jj[s:s + CHUNK]
-        inter = footprint_intersection(a[i], b[j], fa[i], fb[j]) * height[i, j]
+        inter = footprint_intersection(a[i], b[j]) * height[i, j]
         union = vol_a[i] + vol_b[j] - inter
         out[i, j] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
     return np.clip(out, 0.0, 1.0)

@@ -89,16 +89,19 @@ def _to_gt_frame(center_cam: np.ndarray, R_cam: np.ndarray, size: np.ndarray, re
     return np.concatenate([centre, size, yaw[:, None]], 1)
 
 
-def _from_level(boxes: np.ndarray, pitch: float, roll: float,
-                rec: ImageRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Boxes in their own level frame → (boxes in the GT frame, camera points (N, 9, 3), depth (N,))."""
-    pts_c = level_to_camera(box_points(boxes), np.array(pitch), np.array(roll)) if len(boxes) else np.zeros((0, 9, 3))
+def _from_level(boxes: np.ndarray, pitch: float, roll: float, rec: ImageRecord,
+                need_points: bool = True) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Boxes in their own level frame → (boxes in the GT frame, camera points (N, 9, 3) or None, depth (N,))."""
+    Rcl = R_cl(np.array(pitch), np.array(roll))
+    center_cam = boxes[:, :3] @ Rcl.T
+    pts_c = level_to_camera(box_points(boxes), np.array(pitch), np.array(roll)) if need_points and len(boxes) \
+        else (np.zeros((0, 9, 3)) if need_points else None)
     if abs(pitch - rec.pitch) < SAME_CAMERA_TOL and abs(roll - rec.roll) < SAME_CAMERA_TOL:
         out = boxes.copy()
     else:
-        R_cam = R_cl(np.array(pitch), np.array(roll)) @ rot_y(boxes[:, 6]) if len(boxes) else np.zeros((0, 3, 3))
-        out = _to_gt_frame(pts_c[:, 0], R_cam, boxes[:, 3:6], rec)
-    return out, pts_c, pts_c[:, 0, 2]
+        R_cam = Rcl @ rot_y(boxes[:, 6]) if len(boxes) else np.zeros((0, 3, 3))
+        out = _to_gt_frame(center_cam, R_cam, boxes[:, 3:6], rec)
+    return out, pts_c, center_cam[:, 2]
 
 
 def from_detections(image_id: int, det: Any, rec: ImageRecord, source: str = "<detections>") -> ImagePredictions:
@@ -130,7 +133,7 @@ def from_detections(image_id: int, det: Any, rec: ImageRecord, source: str = "<d
         resolved.append(cls)
     if (boxes3d[:, 3:6] <= 0).any():
         raise PredictionFormatError(f"{where}: field 'boxes3d' has non-positive extents")
-    gt_boxes, _, depth = _from_level(boxes3d, pitch, roll, rec)
+    gt_boxes, _, depth = _from_level(boxes3d, pitch, roll, rec, need_points=False)
     return ImagePredictions(image_id, resolved, scores, boxes2d, gt_boxes, points, depth, pitch, roll)
 
 
@@ -241,8 +244,11 @@ def _assemble(image_id: int, parsed: list[dict], rec: ImageRecord, camera: dict)
     boxes, pts_c, depth = np.zeros((n, 7)), np.zeros((n, 9, 3)), np.zeros(n)
     level = [k for k, p in enumerate(parsed) if "box" in p]
     for (pitch, roll), idx in _group_by_camera(parsed, level).items():
-        b, pc, d = _from_level(np.stack([parsed[k]["box"] for k in idx]), pitch, roll, rec)
-        boxes[idx], pts_c[idx], depth[idx] = b, pc, d
+        need = any(parsed[k]["points"] is None for k in idx)
+        b, pc, d = _from_level(np.stack([parsed[k]["box"] for k in idx]), pitch, roll, rec, need)
+        boxes[idx], depth[idx] = b, d
+        if pc is not None:
+            pts_c[idx] = pc
     omni = [k for k, p in enumerate(parsed) if "box" not in p]
     if omni:
         center = np.stack([parsed[k]["center_cam"] for k in omni])

@@ -119,3 +119,15 @@ def test_unknown_categories_can_be_counted_and_skipped(tmp_path):
     skipped = Counter()
     read = read_predictions(path, gt, skipped=skipped)
     assert skipped == {"books": 1} and read[1].class_names == ["chair"]
+
+
+def test_missing_points_are_projected_from_our_level_boxes(tmp_path, scene):
+    gt, detections = scene
+    path = write_predictions(tmp_path / "pred.json", [r.image_id for r in gt], detections)
+    records = json.loads(path.read_text())
+    for r in records[::2]:
+        del r["perspective_points"]
+    (tmp_path / "half.json").write_text(json.dumps(records))
+    full, half = read_predictions(path, gt), read_predictions(tmp_path / "half.json", gt)
+    for i in full:
+        np.testing.assert_allclose(half[i].points, full[i].points, atol=1e-6)  # the written points are projections
