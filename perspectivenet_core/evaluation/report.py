@@ -72,7 +72,11 @@ def markdown(report: dict, method: str = "PerspectiveNet (ours)") -> str:
                      "Omni3D AP3D"], rows)
     lines += ["", "## Omni3D metrics (%)", ""]
     s = report["omni3d"]["summary"]
-    lines += _table(list(s), [[_pct(v) for v in s.values()]])
+    labels = {"AP2D": "AP2D (2D IoU 0.5:0.95)", "AP3D": "AP3D (3D IoU 0.05:0.5)"}
+    lines += _table([labels.get(k, k) for k in s], [[_pct(v) for v in s.values()]])
+    ranges = ", ".join(f"{k} [{lo:g}, {hi:g}] m" for k, (lo, hi) in cfg["omni3d_depth_ranges"].items())
+    lines += ["", f"Depth (camera z of the centre) ranges: {ranges} (Omni3D's). Indoor scenes are nearly all "
+              "near, so AP3D-N ≈ AP3D and medium / far are mostly undefined (—)."]
     lines += ["", "## Perspective points and 3D errors of matched detections", ""]
     rows = []
     for key, e in report["errors"].items():
