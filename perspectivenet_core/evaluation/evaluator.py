@@ -100,6 +100,11 @@ def _gt_arrays(rec: ImageRecord, cfg: EvalConfig) -> dict[str, Any]:
     vis = np.array([o.visibility < cfg.min_visibility for o in objs], dtype=bool)
     trunc = np.array([o.truncation > cfg.max_truncation for o in objs], dtype=bool)
     boxes = np.array([o.box3d for o in objs], dtype=np.float64).reshape(-1, 7)
+    for k, o in enumerate(objs):
+        for field in ("box3d", "box2d", "points"):
+            if not np.isfinite(np.asarray(getattr(o, field), dtype=np.float64)).all():
+                raise ValueError(f"ground truth image {rec.image_id}: object {k} ({o.category}): field {field!r} "
+                                 f"contains NaN or infinity")
     depth = boxes[:, :3] @ R_cl(np.array(rec.pitch), np.array(rec.roll))[2] if len(objs) else np.zeros(0)
     return {
         "names": [_merged(o.category, cfg.merge_classes) for o in objs],

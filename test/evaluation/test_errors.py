@@ -84,3 +84,11 @@ def test_detections_with_bad_values_are_rejected():
     unknown = Dets(["unicorn"], d.scores, d.boxes2d, d.points, d.boxes3d)
     with pytest.raises(ValueError, match=r"'unicorn' is not a known category"):
         evaluate(gt, {7: unknown})
+
+
+def test_ground_truth_with_nan_is_rejected():
+    obj = make_object("chair", box_at(0, 5))
+    obj.box3d = obj.box3d.copy()
+    obj.box3d[3] = np.nan
+    with pytest.raises(ValueError, match=r"ground truth image 4: object 0 \(chair\): field 'box3d'"):
+        evaluate([make_image(4, [obj])], {})
