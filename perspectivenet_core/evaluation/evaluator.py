@@ -114,6 +114,35 @@ def _gt_arrays(rec: ImageRecord, cfg: EvalConfig) -> dict[str, Any]:
     }
 
 
+def _same_class_ious(gt_records: Sequence[ImageRecord], preds: dict, cfg: EvalConfig) -> list[tuple]:
+    """Per image (rec, gt arrays, predictions, gt classes, predicted classes, {"3d", "2d": IoU (D, G)}).
+
+    IoUs are computed for same-class pairs only, all images in one vectorised call;
+    other entries are −1 (never a match).
+    """
+    staged, boxes = [], [[], [], [], []]
+    for rec in gt_records:
+        gt, pr = _gt_arrays(rec, cfg), preds[rec.image_id]
+        gt_cls = np.array(gt["names"], dtype=object)
+        pr_cls = np.array([_merged(n, cfg.merge_classes) for n in pr.class_names], dtype=object)
+        di, gi = np.nonzero(pr_cls[:, None] == gt_cls[None]) if len(pr_cls) and len(gt_cls) else (
+            np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        for k, arr in enumerate((pr.boxes3d[di], gt["boxes3d"][gi], pr.boxes2d[di], gt["boxes2d"][gi])):
+            boxes[k].append(arr)
+        staged.append((rec, gt, pr, gt_cls, pr_cls, di, gi))
+    flat = [np.concatenate([np.zeros((0, w))] + x) for w, x in zip((7, 7, 4, 4), boxes)]
+    values = {"3d": iou3d_paired(flat[0], flat[1]), "2d": iou2d_paired(flat[2], flat[3])}
+    out, offset = [], 0
+    for rec, gt, pr, gt_cls, pr_cls, di, gi in staged:
+        ious = {}
+        for kind, v in values.items():
+            ious[kind] = np.full((len(pr_cls), len(gt_cls)), -1.0)
+            ious[kind][di, gi] = v[offset:offset + len(di)]
+        offset += len(di)
+        out.append((rec, gt, pr, gt_cls, pr_cls, ious))
+    return out
+
+
 class _Accumulator:
     """All detections (class, score, tp and ignored per row) and all ground truth (class, ignored per row)."""
 
@@ -156,31 +185,11 @@ def evaluate(gt_records: Sequence[ImageRecord], predictions: Any, config: EvalCo
         raise ValueError(f"ground truth has duplicate image ids: {dup}")
     preds = as_image_predictions(predictions, gt_records)
     rows, index = _rows(cfg)
-    images = []
-    pair_boxes: list[list[np.ndarray]] = [[], [], [], []]
-    for rec in gt_records:
-        gt, pr = _gt_arrays(rec, cfg), preds[rec.image_id]
-        gt_cls = np.array(gt["names"], dtype=object)
-        pr_cls = np.array([_merged(n, cfg.merge_classes) for n in pr.class_names], dtype=object)
-        di, gi = np.nonzero(pr_cls[:, None] == gt_cls[None]) if len(pr_cls) and len(gt_cls) else (
-            np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
-        for k, arr in enumerate((pr.boxes3d[di], gt["boxes3d"][gi], pr.boxes2d[di], gt["boxes2d"][gi])):
-            pair_boxes[k].append(arr)
-        images.append((rec, gt, pr, gt_cls, pr_cls, di, gi))
-    all_pairs = [np.concatenate([np.zeros((0, w))] + x) for w, x in zip((7, 7, 4, 4), pair_boxes)]
-    iou3_all, iou2_all = iou3d_paired(all_pairs[0], all_pairs[1]), iou2d_paired(all_pairs[2], all_pairs[3])
-
+    images = _same_class_ious(gt_records, preds, cfg)
     pairs = {"2d": [], "3d": []}
     main_rows = {"3d": index[f"ap3d@{cfg.iou_threshold:g}"][0], "2d": index[f"ap2d@{cfg.iou2d_threshold:g}"][0]}
-    det_parts, gt_parts, cam, offset = [], [], [], 0
-    for rec, gt, pr, gt_cls, pr_cls, di, gi in images:
-        D, G, n = len(pr_cls), len(gt_cls), len(di)
-        ious = {}
-        for kind, values in (("3d", iou3_all), ("2d", iou2_all)):
-            M = np.full((D, G), -1.0)
-            M[di, gi] = values[offset:offset + n]
-            ious[kind] = M
-        offset += n
+    det_parts, gt_parts, cam = [], [], []
+    for rec, gt, pr, gt_cls, pr_cls, ious in images:
         codes = {c: i for i, c in enumerate(sorted(set(gt_cls) | set(pr_cls)))}
         m = match_image(rows, ious, pr.scores, pr.depth, gt["ignore"], gt["depth"],
                         np.array([codes[c] for c in pr_cls], dtype=np.int64),
