@@ -264,7 +264,8 @@ class DetectorCore:
             self.overlay_pub.publish(rgb_to_image(draw_overlay(frame.rgb, detections), msg.header))
         stamp = msg.header.stamp
         latency_s = self.node.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
-        self.stats.frame_done(inference_s, time.monotonic() - received, latency_s, len(detections), overlay)
+        self.stats.frame_done(inference_s, time.monotonic() - received, latency_s, len(detections), overlay,
+                              stamp_ns(msg.header))
 
     def _skip(self, kind: str, text: str) -> None:
         self.stats.frame_skipped(kind)

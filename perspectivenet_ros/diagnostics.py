@@ -47,6 +47,8 @@ class DetectorStats:
         self._inference_ms: deque[float] = deque(maxlen=WINDOW)
         self._latency_ms: deque[float] = deque(maxlen=WINDOW)
         self._processing_ms: deque[float] = deque(maxlen=WINDOW)
+        #: (image stamp ns, Predictor s, receipt→publish s) of the last frames, for benchmarks.
+        self.recent: deque[tuple[int | None, float, float]] = deque(maxlen=WINDOW)
 
     def frame_received(self, replaced_unprocessed: bool) -> None:
         """An image arrived; ``replaced_unprocessed``: it overwrote one never processed (a drop)."""
@@ -61,9 +63,10 @@ class DetectorStats:
             self.skipped[kind] += 1
 
     def frame_done(self, inference_s: float, processing_s: float, latency_s: float, detections: int,
-                   overlay: bool = False) -> None:
+                   overlay: bool = False, stamp_ns: int | None = None) -> None:
         """A frame was published: Predictor time, receipt→publish time, stamp→publish time."""
         with self._lock:
+            self.recent.append((stamp_ns, inference_s, processing_s))
             self.processed += 1
             self.overlays += int(overlay)
             self.detections += detections

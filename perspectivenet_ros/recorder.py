@@ -93,8 +93,7 @@ def evaluate_bag(path: str | Path, markers_topic: str, out_dir: str | Path | Non
     Raises:
         BagError: the bag has no ground truth, or detections stamped like no image.
     """
-    from perspectivenet_core.evaluation.evaluator import evaluate
-    from perspectivenet_core.evaluation.report import write_report
+    from perspectivenet_core.evaluation import evaluate, write_report
 
     path = Path(path)
     records = list(read_bag(path))
