@@ -13,6 +13,20 @@ REPO = Path(__file__).resolve().parents[2]
 SUNRGBD_DIRS = (REPO / ".." / "shared" / "data" / "sunrgbd_samples", Path("/work/shared/data/sunrgbd_samples"))
 
 
+@pytest.fixture(autouse=True, scope="module")
+def one_torch_thread():
+    """One intra-op thread while a ROS test module runs (restored after it).
+
+    The tests predict in the main thread and the node in its worker thread at once; with two
+    threads each, on this 2-core machine, torch's thread pool made a 160×120 frame take
+    seconds instead of ~80 ms (measured).
+    """
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture(scope="session")
 def tiny_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A randomly initialised ModelConfig.tiny() (with the camera head) saved as .safetensors."""

@@ -90,6 +90,35 @@ def test_node_replay_records_the_predictors_boxes_per_frame(bag, tmp_path, predi
                                    atol=1e-6)
 
 
+def sqlite3_copy(bag: Path, out: Path) -> Path:
+    """The same messages in a rosbag2 sqlite3 bag (rosbags' Writer)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from perspectivenet_core.data.bag import open_typestore
+
+    with Writer(out, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        connections = {}
+        for topic, msgtype, time_ns, raw in iter_messages(bag, deserialize=False):
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, msgtype, typestore=open_typestore())
+            writer.write(connections[topic], time_ns, raw)
+    return out
+
+
+def test_sqlite3_bag_and_bare_mcap_inputs(bag, tmp_path, predictor):
+    bare = next(bag.glob("*.mcap"))
+    summary = run_replay(bare, tmp_path / "from_mcap", predictor, "--through", "direct", "--fast", "--no-overlay")
+    assert summary["frames_answered"] == FRAMES
+    expected = {stamp_of(m): boxes_from_markers(m)[0] for m in outputs(tmp_path / "from_mcap")[MARKERS_TOPIC]}
+    sqlite_bag = sqlite3_copy(bag, tmp_path / "sqlite_bag")
+    assert list(sqlite_bag.glob("*.db3"))
+    summary = run_replay(sqlite_bag, tmp_path / "from_sqlite", predictor, "--through", "direct", "--fast",
+                         "--no-overlay")
+    assert summary["frames_answered"] == FRAMES
+    for msg in outputs(tmp_path / "from_sqlite")[MARKERS_TOPIC]:
+        np.testing.assert_array_equal(boxes_from_markers(msg)[0], expected[stamp_of(msg)])
+
+
 def test_eval_of_ground_truth_against_itself_is_perfect(bag, tmp_path):
     report, files = evaluate_bag(bag, TOPIC_MARKERS, tmp_path / "eval", plots=False)
     assert report["main"]["mAP_all"] == pytest.approx(1.0)
