@@ -1,0 +1,155 @@
+"""Benchmark of the ROS glue at 640×480: the node's overhead per frame, and replay throughput.
+
+Prints one JSON object.
+
+- ``node_overhead_ms``: publish of an Image to receipt of its MarkerArray (real DDS, in one
+  process, reliable QoS, lockstep; received as raw CDR, so the consumer's own Python
+  deserialisation is not counted), minus the Predictor's own time for that frame (measured
+  inside the node around ``predict``): DDS both ways, decoding, CameraInfo checks, marker
+  building. Median and p95 over ``--frames`` frames after warm-up, split into the part
+  inside the node (image callback → markers published, minus the Predictor) and transport;
+  at 0 detections (DELETEALL only) and 20 detections (81 markers). Target < 5 ms.
+- ``replay``: frames/s of ``perspectivenet-replay --fast`` through the node (DDS) and
+  ``--through direct`` (no DDS) on the same SynthRooms bag with the same Predictor, in the
+  same run; their ratio is the cost of going through ROS.
+
+The model is a randomly initialised ModelConfig.tiny() (or ``--model PATH``) with score
+threshold 0 and 20 detections per image, so every frame carries a full MarkerArray.
+
+    .venv/bin/python bench/bench_node.py [--frames 40] [--replay-frames 12] [--model PATH]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import struct
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "ros"))
+from ros_harness import RELIABLE, Camera, RosGraph, camera_info, header, wait_for  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+from perspectivenet_core.data.bag import write_bag  # noqa: E402
+from perspectivenet_core.data.synth import SynthConfig, generate  # noqa: E402
+from perspectivenet_core.predictor import Predictor  # noqa: E402
+from perspectivenet_ros.conversions import rgb_to_image  # noqa: E402
+from perspectivenet_ros.replay import build_parser, replay  # noqa: E402
+
+WIDTH, HEIGHT = 640, 480
+WARMUP = 3
+#: CDR of a MarkerArray: 4-byte encapsulation, uint32 marker count, then marker 0's header.stamp.
+FIRST_STAMP_OFFSET = 8
+
+
+def tiny_checkpoint(folder: Path) -> Path:
+    from perspectivenet_core.categories import CLASSES
+    from perspectivenet_core.engine.checkpoint import save_checkpoint
+    from perspectivenet_core.model.config import ModelConfig
+    from perspectivenet_core.model.perspectivenet import build_model
+
+    torch.manual_seed(0)
+    config = ModelConfig.tiny(camera_head=True)
+    return save_checkpoint(folder / "tiny.safetensors", build_model(config), config=config,
+                           class_names=list(CLASSES), provenance={"purpose": "bench_node: random weights"})
+
+
+def percentiles(values: list[float]) -> dict[str, float]:
+    a = np.asarray(values)
+    return {"median": round(float(np.median(a)), 3), "p95": round(float(np.percentile(a, 95)), 3),
+            "min": round(float(a.min()), 3), "n": int(a.size)}
+
+
+def node_overhead(predictor, record, frames: int, detections: int) -> dict:
+    """Lockstep frames through a live node; ``detections`` 0 uses score threshold 1 (DELETEALL only)."""
+    graph = RosGraph()
+    try:
+        node = graph.detector(predictor, gravity_source="fixed", pitch_deg=math.degrees(record.pitch),
+                              roll_deg=math.degrees(record.roll), overlay="off",
+                              max_detections=max(1, detections), score_threshold=0.0 if detections else 1.0)
+        camera = Camera(graph)
+        received: dict[int, float] = {}
+        lock = threading.Lock()
+
+        def on_markers(raw: bytes):
+            """Raw CDR: receipt is timed before any deserialisation (a C++ consumer's view)."""
+            now = time.perf_counter()
+            sec, nanosec = struct.unpack_from("<iI", raw, FIRST_STAMP_OFFSET)
+            with lock:
+                received[sec * 1_000_000_000 + nanosec] = now
+
+        graph.io.create_subscription(MarkerArray, "/perspectivenet/markers", on_markers, RELIABLE, raw=True)
+        camera.wait_connected()
+        totals, inference, overhead, in_node, transport = [], [], [], [], []
+        for i in range(WARMUP + frames):
+            hdr = header(graph.next_stamp())
+            stamp = hdr.stamp.sec * 1_000_000_000 + hdr.stamp.nanosec
+            image = rgb_to_image(record.image, hdr)
+            camera.info.publish(camera_info(record.K, WIDTH, HEIGHT, hdr))
+            sent = time.perf_counter()
+            camera.image.publish(image)
+            wait_for(lambda: stamp in received, 60.0, f"markers of frame {i}")
+            timing = wait_for(lambda: [(inf, proc) for s, inf, proc in node.stats.recent if s == stamp], 5.0,
+                              "the node's timing of the frame")
+            if i >= WARMUP:
+                inference_s, processing_s = timing[0]
+                total_ms, inference_ms = 1e3 * (received[stamp] - sent), 1e3 * inference_s
+                totals.append(total_ms)
+                inference.append(inference_ms)
+                overhead.append(total_ms - inference_ms)
+                in_node.append(1e3 * (processing_s - inference_s))  # image callback → markers published
+                transport.append(total_ms - 1e3 * processing_s)  # DDS both ways, (de)serialisation
+        return {"detections_per_frame": node.stats.snapshot()["detections"] / (WARMUP + frames),
+                "publish_to_markers_ms": percentiles(totals), "predictor_ms": percentiles(inference),
+                "node_overhead_ms": percentiles(overhead), "of_which_in_node_ms": percentiles(in_node),
+                "of_which_transport_ms": percentiles(transport)}
+    finally:
+        graph.close()
+
+
+def replay_throughput(predictor, bag: Path, folder: Path) -> dict:
+    result = {}
+    for through in ("direct", "node"):
+        out = folder / f"out_{through}"
+        args = build_parser().parse_args([str(bag), "--out", str(out), "--through", through, "--fast",
+                                          "--score-threshold", "0", "--max-detections", "20"])
+        summary = replay(bag, out, args, predictor=predictor)
+        result[through] = {"fps": summary["fps"], "frames": summary["frames_answered"],
+                           "seconds": summary["seconds"]}
+    result["node_over_direct"] = round(result["node"]["fps"] / result["direct"]["fps"], 3)
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--frames", type=int, default=40)
+    parser.add_argument("--replay-frames", type=int, default=12)
+    parser.add_argument("--model", type=Path)
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        model = args.model or tiny_checkpoint(folder)
+        predictor = Predictor.from_checkpoint(model, score_threshold=0.0, max_detections=20)
+        records = list(generate(args.replay_frames, 0, SynthConfig(size=(WIDTH, HEIGHT)), 1))
+        bag = write_bag(folder / "bench_bag", records)
+        report = {
+            "image": [WIDTH, HEIGHT], "model": str(args.model or "ModelConfig.tiny() random"),
+            "torch_threads": torch.get_num_threads(), "cpu_count": os.cpu_count(),
+            "load_average_1min_at_start": round(os.getloadavg()[0], 2),
+            "node": {f"{n}_detections": node_overhead(predictor, records[0], args.frames, n) for n in (0, 20)},
+            "replay": replay_throughput(predictor, bag, folder),
+        }
+    print(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main()
