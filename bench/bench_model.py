@@ -5,7 +5,10 @@ and the same 640×480 input; eval latency (median of N) and one training step (f
 backward on a batch of two images with two objects each). The two models are timed in
 alternation, so load from other processes hits both alike. Detections are forced to the
 worst case (score threshold 0, so every image keeps ``box_detections_per_img`` boxes for
-the perspective/3D branches).
+the perspective/3D branches). Because whole-model timings on a loaded machine are noisy,
+the cost of the extra branches is also measured directly: the RoI heads against their own
+plain Faster R-CNN part on the same features and proposals (``extra_branches_over_fasterrcnn``
+= that difference / the FasterRCNN eval CPU time; the target is ≤ 0.15).
 
 Usage::
 
@@ -30,9 +33,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from torchvision.models.detection import FasterRCNN  # noqa: E402
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead  # noqa: E402
+from torchvision.models.detection.roi_heads import RoIHeads  # noqa: E402
 from torchvision.ops import MultiScaleRoIAlign  # noqa: E402
 
-from perspectivenet_core.geometry import perspective_points  # noqa: E402
+from perspectivenet_core.geometry import perspective_points, scale_intrinsics  # noqa: E402
 from perspectivenet_core.model import ModelConfig, build_model  # noqa: E402
 from perspectivenet_core.model.backbone import build_backbone  # noqa: E402
 
@@ -74,6 +78,25 @@ def _time(fn, cpu: list[float]) -> float:
     return time.perf_counter() - t
 
 
+def _head_cost(pnet, image, cams, n: int) -> tuple[float, float]:
+    """CPU seconds of PerspectiveNet's RoI heads and of their plain Faster R-CNN part, same inputs.
+
+    The plain part is torchvision's ``RoIHeads.forward`` run on the same module (box branch
+    and post-processing only), so the difference is what the perspective/3D branches add.
+    """
+    with torch.inference_mode():
+        images, _ = pnet.transform(image)
+        (h, w), (h0, w0) = images.image_sizes[0], image[0].shape[-2:]
+        cams = [{**cams[0], "K": scale_intrinsics(cams[0]["K"], w / w0, h / h0)}]
+        feats = pnet.backbone(images.tensors)
+        props, _ = pnet.rpn(images, feats)
+        full, plain = [], []
+        for _ in range(n + 1):
+            _time(lambda: pnet.roi_heads(feats, props, images.image_sizes, None, cams, pnet.class_mean_sizes), full)
+            _time(lambda: RoIHeads.forward(pnet.roi_heads, feats, props, images.image_sizes), plain)
+    return statistics.median(full[1:]), statistics.median(plain[1:])
+
+
 def bench_preset(name: str, n: int, train_n: int) -> dict[str, float]:
     cfg = getattr(ModelConfig, name)()
     torch.manual_seed(0)
@@ -95,6 +118,7 @@ def bench_preset(name: str, n: int, train_n: int) -> dict[str, float]:
         p_eval.append(_time(lambda: infer(pnet, None, cams), p_eval_cpu))
         f_eval.append(_time(lambda: infer(frcnn), f_eval_cpu))
     n_det = len(infer(pnet, None, cams)[0]["boxes"])
+    head_full, head_2d = _head_cost(pnet, image, cams, n)
 
     pnet.train()
     pnet.set_consistency_losses(True)
@@ -115,6 +139,9 @@ def bench_preset(name: str, n: int, train_n: int) -> dict[str, float]:
     return {
         "perspectivenet_eval_s": med(p_eval), "fasterrcnn_eval_s": med(f_eval),
         "eval_ratio": med(p_eval) / med(f_eval), "detections_per_image": n_det,
+        "roi_heads_cpu_s": head_full, "roi_heads_2d_only_cpu_s": head_2d,
+        "extra_branches_cpu_s": head_full - head_2d,
+        "extra_branches_over_fasterrcnn": (head_full - head_2d) / med(f_eval_cpu),
         "perspectivenet_train_step_s": med(p_train), "fasterrcnn_train_step_s": med(f_train),
         "train_ratio": med(p_train) / med(f_train),
         "perspectivenet_eval_cpu_s": med(p_eval_cpu), "fasterrcnn_eval_cpu_s": med(f_eval_cpu),

@@ -168,6 +168,11 @@ def test_ignored_objects_are_neither_positive_nor_negative(images):
     props, _, labels, _ = heads.select_training_samples([torch.cat([near, far])], [t])
     assert (labels[0] == 0).sum() == 1 and not (labels[0] > 0).any()
     torch.testing.assert_close(props[0][labels[0] == 0], far)
+    # RPN: anchors on the ignored object are not negatives either
+    anchors = torch.cat([near, far])
+    rpn_labels, _ = model.rpn.assign_targets_to_anchors(
+        [anchors], [{"boxes": torch.zeros(0, 4), "ignore_boxes": target["boxes"][:1]}])
+    assert rpn_labels[0].tolist() == [-1.0, -1.0, -1.0, 0.0]
 
 
 def test_bad_targets_named(images):
