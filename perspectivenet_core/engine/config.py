@@ -21,6 +21,7 @@ from typing import Any
 from ..model.config import ModelConfig
 
 PRESETS = ("paper", "compact", "tiny")
+OPTIMIZERS = ("sgd", "adamw")
 
 
 @dataclass
@@ -35,9 +36,10 @@ class TrainConfig:
     batch_size: int = 4  # GLOBAL batch: images per optimizer step over all processes
     images_per_forward: int | None = None  # forward chunk per process (gradient accumulation); None: all at once
     num_workers: int = 0  # DataLoader workers per process
-    # --- optimiser: SGD with momentum, linear warm-up, step decays ---
+    # --- optimiser: SGD with momentum (or AdamW), linear warm-up, step decays ---
+    optimizer: str = "sgd"  # "sgd" (the paper's) or "adamw" (betas (momentum, 0.999))
     lr: float = 0.02  # base learning rate for the global batch
-    momentum: float = 0.9
+    momentum: float = 0.9  # SGD momentum / AdamW beta1
     weight_decay: float = 1e-4
     max_iters: int = 3000  # total optimizer steps
     lr_steps: tuple[int, ...] = (2250, 2700)  # iterations at which lr is multiplied by lr_gamma
@@ -67,6 +69,8 @@ class TrainConfig:
             problems.append(f"lr_steps must be increasing; got {self.lr_steps}")
         if not 0.0 <= self.flip_prob <= 1.0:
             problems.append(f"flip_prob must be in [0, 1]; got {self.flip_prob}")
+        if self.optimizer not in OPTIMIZERS:
+            problems.append(f"optimizer must be one of {OPTIMIZERS}; got {self.optimizer!r}")
         if self.lr <= 0:
             problems.append(f"lr must be > 0; got {self.lr}")
         if self.checkpoint_every < 1:
@@ -85,9 +89,13 @@ class TrainConfig:
 
     @classmethod
     def compact(cls) -> TrainConfig:
-        """From scratch on a 2-core CPU: small batch, a few thousand steps, decays at 75 % / 90 %."""
+        """From scratch on a 2-core CPU: small batch, a few thousand steps, decays at 75 % / 90 %.
+
+        AdamW (lr 1e-3): from random weights and a few thousand steps it fits far sooner than
+        SGD (test/engine/test_overfit.py: SGD 0.02 after 100 steps still misses points by tens of px).
+        """
         return cls(model=ModelConfig.compact(), short_side=None, flip_prob=0.5, box_jitter=0.05, batch_size=4,
-                   lr=0.02, max_iters=3000, lr_steps=(2250, 2700), warmup_iters=200, grad_clip_norm=10.0,
+                   optimizer="adamw", lr=1e-3, max_iters=3000, lr_steps=(2250, 2700), warmup_iters=200, grad_clip_norm=10.0,
                    checkpoint_every=250, eval_every=1000, log_every=1)
 
     @classmethod

@@ -2,15 +2,15 @@
 
 A run lives in one folder ``RUN_DIR``:
 
-=========================  ==================================================================
-``log.jsonl``              one JSON object per logged step (``iter`` = steps done, ``lr``,
-                           ``loss`` and every ``loss_*``, ``time_s``, ``it_s``) and per
-                           evaluation (``"split": "val"``)
-``last.safetensors``       the model after the last checkpointed step (see checkpoint.py)
-``train_state.safetensors``optimizer, RNG states, iteration, wall time, the TrainConfig
-``model.safetensors``      the final model, written when ``max_iters`` is reached
-``curves.png``             learning curves drawn from ``log.jsonl``
-=========================  ==================================================================
+- ``log.jsonl``: one JSON object per logged step (``iter`` = steps done, ``lr``, ``loss`` and
+  every ``loss_*``, ``image_ids`` of the global batch, ``time_s``, ``it_s``) and per
+  evaluation (``"split": "val"``);
+- ``train_state.safetensors``: what a resume reads — weights, optimizer, RNG states,
+  iteration, wall time and the TrainConfig (self-contained, so an interrupted write of
+  ``last`` cannot leave parts that disagree);
+- ``last.safetensors``: the model of the last checkpoint (checkpoint.py's format);
+- ``model.safetensors``: the final model, written when ``max_iters`` is reached;
+- ``curves.png``: learning curves drawn from ``log.jsonl``; ``tb/``: TensorBoard, if installed.
 
 Exact resume: everything random is a function of the seed and the iteration — the data
 order (distributed.py), each sample's augmentation (drawn from (seed, epoch, index) by the
@@ -35,7 +35,7 @@ from torch import Tensor, nn
 from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Dataset
 
-from .checkpoint import load_checkpoint, load_state_strict, make_provenance, save_checkpoint
+from .checkpoint import load_state_strict, make_provenance, save_checkpoint
 from .config import TrainConfig
 from .distributed import (
     DistInfo, IterationBatchSampler, all_gather_ints, all_reduce_mean, barrier, epoch_permutation,
@@ -112,6 +112,14 @@ class TrainResult:
     losses: list[dict[str, float]]  # the logged values of the steps run in this call
 
 
+def make_optimizer(cfg: TrainConfig, model: nn.Module) -> torch.optim.Optimizer:
+    """SGD with momentum, or AdamW, over the trainable parameters (lr set per step by ``cfg.lr_at``)."""
+    params = [p for p in model.parameters() if p.requires_grad]
+    if cfg.optimizer == "adamw":
+        return torch.optim.AdamW(params, lr=cfg.lr_at(0), betas=(cfg.momentum, 0.999), weight_decay=cfg.weight_decay)
+    return torch.optim.SGD(params, lr=cfg.lr_at(0), momentum=cfg.momentum, weight_decay=cfg.weight_decay)
+
+
 class Trainer:
     """Trains ``model`` on ``train_set`` as ``cfg`` says, in ``out_dir``, resuming what is there.
 
@@ -140,14 +148,13 @@ class Trainer:
         if info.enabled:
             ids = [device.index] if device.type == "cuda" else None
             self.net = DistributedDataParallel(model, device_ids=ids, find_unused_parameters=True)
-        self.optimizer = torch.optim.SGD(model.parameters(), lr=cfg.lr_at(0), momentum=cfg.momentum,
-                                         weight_decay=cfg.weight_decay)
+        self.optimizer = make_optimizer(cfg, model)
         self.wall_time_s = 0.0
 
     # ---------------------------------------------------------------- resume
     def resume(self) -> int:
         """Load ``train_state`` + ``last`` from ``out_dir`` if present; the iteration to start from."""
-        state_path, last_path = self.out_dir / STATE_FILE, self.out_dir / LAST_FILE
+        state_path = self.out_dir / STATE_FILE
         if not state_path.exists():
             return 0
         state = load_state(state_path)
@@ -156,12 +163,8 @@ class Trainer:
             diff = sorted(k for k in set(stored) | set(current) if stored.get(k) != current.get(k))
             raise ValueError(f"{state_path}: the run was started with a different config (fields {diff} differ); "
                              f"resume with the same config or use another --out folder")
-        weights, meta = load_checkpoint(last_path)
         it = int(state["iteration"])
-        if int(meta.provenance.get("iterations", -1)) != it:
-            raise ValueError(f"{last_path} holds iteration {meta.provenance.get('iterations')} but {state_path} "
-                             f"iteration {it}: the run folder is inconsistent")
-        load_state_strict(self.model, weights, last_path)
+        load_state_strict(self.model, state["model"], state_path)
         self.optimizer.load_state_dict(state["optimizer"])
         set_rng_state(state["rng"])
         self.wall_time_s = float(state["wall_time_s"])
@@ -187,10 +190,12 @@ class Trainer:
         path = None
         if self.info.is_main:
             kw = dict(config=self.cfg.model, class_names=self.class_names, provenance=self._provenance(iteration))
-            save_checkpoint(self.out_dir / LAST_FILE, self.model, **kw)
+            # train_state is self-contained (weights included): a crash between the two writes
+            # cannot leave a folder whose parts disagree.
             save_state(self.out_dir / STATE_FILE, {
-                "iteration": iteration, "optimizer": self.optimizer.state_dict(), "rng": rng_state(),
-                "wall_time_s": self.wall_time_s, "train_config": self.cfg.to_dict()})
+                "iteration": iteration, "model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
+                "rng": rng_state(), "wall_time_s": self.wall_time_s, "train_config": self.cfg.to_dict()})
+            save_checkpoint(self.out_dir / LAST_FILE, self.model, **kw)
             if final:
                 path = save_checkpoint(self.out_dir / FINAL_FILE, self.model, **kw)
         barrier(self.info)

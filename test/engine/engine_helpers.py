@@ -6,9 +6,9 @@ from perspectivenet_core.data.synth import SynthConfig, generate_scene
 TINY_SIZE = (171, 128)
 
 
-def synth_set(out_dir, seeds, size=TINY_SIZE):
+def synth_set(out_dir, seeds, size=TINY_SIZE, **synth_options):
     """Real SynthRooms scenes (one per seed) written as an Omni3D JSON set; image ids 0..n-1."""
-    records = [generate_scene(seed, SynthConfig(size=size)) for seed in seeds]
+    records = [generate_scene(seed, SynthConfig(size=size, **synth_options)) for seed in seeds]
     for i, rec in enumerate(records):
         rec.image_id = i
     return write_dataset(out_dir, records)
