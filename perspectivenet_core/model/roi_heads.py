@@ -146,6 +146,29 @@ class PerspectiveRoIHeads(RoIHeads):
             losses["loss_proj"] = w.proj * L.projection_loss(out["boxes3d"], gt_points, boxes, K, pitch, roll)
         return losses
 
+    def _forward_train_3d(self, features: dict[str, Tensor], pooled: Tensor, proposals: list[Tensor],
+                          matched_idxs: list[Tensor], labels: list[Tensor], image_shapes: list[tuple[int, int]],
+                          targets: list[dict[str, Tensor]], cameras: list[dict[str, Tensor]],
+                          class_mean_sizes: Tensor) -> dict[str, Tensor]:
+        """Perspective and 3D branches on the positive sampled RoIs (their pooled features reused)."""
+        pos = [torch.where(lab > 0)[0] for lab in labels]
+        offsets = torch.cumsum(torch.tensor([0] + [len(p) for p in proposals[:-1]]), 0).tolist()
+        flat = torch.cat([p + o for p, o in zip(pos, offsets)])
+        rois = [p[i] for p, i in zip(proposals, pos)]
+        gt_idx = [m[i] for m, i in zip(matched_idxs, pos)]
+        gt = {k: torch.cat([t[k][g] for t, g in zip(targets, gt_idx)]) for k in ("boxes3d", "points", "labels")}
+        K, pitch, roll = _per_roi(cameras, [len(r) for r in rois], pooled)
+        classes = gt["labels"] - 1
+        mean_sizes = class_mean_sizes[classes]
+        out = self.forward_3d(features, pooled[flat], rois, image_shapes, classes, K, pitch, roll, mean_sizes)
+        heatmap_targets = None
+        if self.heatmap_branch is not None:  # keypointrcnn_loss targets: (x, y, visible) in the extended RoI
+            far = -1e6  # NaN / inf points land outside every map, so keypoints_to_heatmap marks them invalid
+            kps = [torch.cat([torch.nan_to_num(t["points"][g], nan=far, posinf=far, neginf=far),
+                              torch.ones_like(t["points"][g][..., :1])], -1) for t, g in zip(targets, gt_idx)]
+            heatmap_targets = ([_extend(r) for r in rois], kps)
+        return self.losses_3d(out, rois, gt, K, pitch, roll, mean_sizes, heatmap_targets)
+
     # ---------------------------------------------------------------- forward
     def forward(self, features: dict[str, Tensor], proposals: list[Tensor], image_shapes: list[tuple[int, int]],
                 targets: list[dict[str, Tensor]] | None = None, cameras: list[dict[str, Tensor]] | None = None,
@@ -174,22 +197,8 @@ class PerspectiveRoIHeads(RoIHeads):
         if self.training:
             loss_cls, loss_box2d = fastrcnn_loss(class_logits, box_regression, labels, regression_targets)
             losses = {"loss_cls": self.weights.cls * loss_cls, "loss_box2d": self.weights.box2d * loss_box2d}
-            pos = [torch.where(lab > 0)[0] for lab in labels]
-            offsets = torch.cumsum(torch.tensor([0] + [len(p) for p in proposals[:-1]]), 0).tolist()
-            flat = torch.cat([p + o for p, o in zip(pos, offsets)])
-            rois = [p[i] for p, i in zip(proposals, pos)]
-            gt_idx = [m[i] for m, i in zip(matched_idxs, pos)]
-            gt = {k: torch.cat([t[k][g] for t, g in zip(targets, gt_idx)]) for k in ("boxes3d", "points", "labels")}
-            K, pitch, roll = _per_roi(cameras, [len(r) for r in rois], pooled)
-            classes = gt["labels"] - 1
-            mean_sizes = class_mean_sizes[classes]
-            out = self.forward_3d(features, pooled[flat], rois, image_shapes, classes, K, pitch, roll, mean_sizes)
-            hm = None
-            if self.heatmap_branch is not None:
-                kps = [torch.cat([torch.nan_to_num(t["points"][g], nan=-1e6, posinf=-1e6, neginf=-1e6),
-                                  torch.ones_like(t["points"][g][..., :1])], -1) for t, g in zip(targets, gt_idx)]
-                hm = ([_extend(r) for r in rois], kps)
-            losses.update(self.losses_3d(out, rois, gt, K, pitch, roll, mean_sizes, hm))
+            losses.update(self._forward_train_3d(features, pooled, proposals, matched_idxs, labels, image_shapes,
+                                                 targets, cameras, class_mean_sizes))
             return [], losses
 
         boxes, scores, labels = self.postprocess_detections(class_logits, box_regression, proposals, image_shapes)
