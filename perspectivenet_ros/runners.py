@@ -37,7 +37,7 @@ RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Longest wait for the node's topics to be discovered.
 DISCOVERY_TIMEOUT_S = 30.0
 #: After the last frame of a forced-rate replay, how long outputs may still trickle in.
-DRAIN_S = 2.0
+DRAIN_S = 1.0
 _POLL_S = 0.05
 
 

@@ -8,9 +8,9 @@ import torch
 
 from ros_harness import RosGraph
 
-#: The SUN RGB-D samples: ../shared/data relative to the repository (CI) or /work/shared (here).
+#: The SUN RGB-D samples: the shared folder beside the repository (../shared, here and in CI).
 REPO = Path(__file__).resolve().parents[2]
-SUNRGBD_DIRS = (REPO / ".." / "shared" / "data" / "sunrgbd_samples", Path("/work/shared/data/sunrgbd_samples"))
+SUNRGBD_DIRS = (REPO / ".." / "shared" / "data" / "sunrgbd_samples",)
 
 
 @pytest.fixture(autouse=True, scope="module")

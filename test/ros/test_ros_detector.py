@@ -10,7 +10,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import CompressedImage, Image
 
-from perspectivenet_core.data.markers import CUBE, DELETEALL, NS_BOXES, NS_EDGES, NS_LABELS, NS_POINTS
+from perspectivenet_core.data.markers import DELETEALL, NS_BOXES, NS_EDGES, NS_LABELS, NS_POINTS
 from perspectivenet_core.geometry import gravity_from_pitch_roll
 from perspectivenet_ros.conversions import rgb_to_image
 from perspectivenet_ros.markers import boxes_from_markers

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -88,6 +87,17 @@ def test_node_replay_records_the_predictors_boxes_per_frame(bag, tmp_path, predi
     for msg in direct_markers:
         np.testing.assert_allclose(boxes_from_markers(msg)[0], boxes_from_markers(markers_by_stamp[stamp_of(msg)])[0],
                                    atol=1e-6)
+
+
+def test_forced_rate_does_not_wait_for_the_node(bag, tmp_path, predictor):
+    out = tmp_path / "forced"
+    summary = run_replay(bag, out, predictor, "--rate", "100", "--no-overlay")  # 5 frames in ~8 ms
+    assert summary["frames_sent"] == FRAMES and summary["frames_answered"] == 0  # nothing awaited
+    answered = summary["frames_with_markers"]
+    assert 1 <= answered <= FRAMES
+    # The rest were replaced unread: in the node's slot (counted) or in DDS's depth-1 history.
+    assert answered + summary["frames_dropped_by_node"] <= FRAMES
+    assert len(outputs(out)[MARKERS_TOPIC]) == answered
 
 
 def sqlite3_copy(bag: Path, out: Path) -> Path:
