@@ -8,7 +8,9 @@ Prints one JSON object.
   inside the node around ``predict``): DDS both ways, decoding, CameraInfo checks, marker
   building. Median and p95 over ``--frames`` frames after warm-up, split into the part
   inside the node (image callback → markers published, minus the Predictor) and transport;
-  at 0 detections (DELETEALL only) and 20 detections (81 markers). Target < 5 ms.
+  at 0 detections (DELETEALL only) and 20 detections (81 markers). Target < 5 ms. On a
+  loaded machine wall times include waiting for a CPU, so the worker thread's CPU time
+  outside the Predictor (``worker_cpu_outside_predictor_ms``) is reported too.
 - ``replay``: frames/s of ``perspectivenet-replay --fast`` through the node (DDS) and
   ``--through direct`` (no DDS) on the same SynthRooms bag with the same Predictor, in the
   same run; their ratio is the cost of going through ROS.
@@ -23,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import tempfile
 import struct
@@ -87,7 +90,7 @@ def node_overhead(predictor, record, frames: int, detections: int) -> dict:
 
         graph.io.create_subscription(MarkerArray, "/perspectivenet/markers", on_markers, RELIABLE, raw=True)
         camera.wait_connected()
-        totals, inference, overhead, in_node, transport = [], [], [], [], []
+        totals, inference, overhead, in_node, transport, glue_cpu = [], [], [], [], [], []
         for i in range(WARMUP + frames):
             hdr = header(graph.next_stamp())
             stamp = hdr.stamp.sec * 1_000_000_000 + hdr.stamp.nanosec
@@ -96,10 +99,11 @@ def node_overhead(predictor, record, frames: int, detections: int) -> dict:
             sent = time.perf_counter()
             camera.image.publish(image)
             wait_for(lambda: stamp in received, 60.0, f"markers of frame {i}")
-            timing = wait_for(lambda: [(inf, proc) for s, inf, proc in node.stats.recent if s == stamp], 5.0,
+            timing = wait_for(lambda: [t[1:] for t in node.stats.recent if t[0] == stamp], 5.0,
                               "the node's timing of the frame")
             if i >= WARMUP:
-                inference_s, processing_s = timing[0]
+                inference_s, processing_s, cpu_s = timing[0]
+                glue_cpu.append(1e3 * cpu_s)
                 total_ms, inference_ms = 1e3 * (received[stamp] - sent), 1e3 * inference_s
                 totals.append(total_ms)
                 inference.append(inference_ms)
@@ -109,7 +113,8 @@ def node_overhead(predictor, record, frames: int, detections: int) -> dict:
         return {"detections_per_frame": node.stats.snapshot()["detections"] / (WARMUP + frames),
                 "publish_to_markers_ms": percentiles(totals), "predictor_ms": percentiles(inference),
                 "node_overhead_ms": percentiles(overhead), "of_which_in_node_ms": percentiles(in_node),
-                "of_which_transport_ms": percentiles(transport)}
+                "of_which_transport_ms": percentiles(transport),
+                "worker_cpu_outside_predictor_ms": percentiles(glue_cpu)}
     finally:
         graph.close()
 

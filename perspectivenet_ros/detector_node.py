@@ -238,6 +238,7 @@ class DetectorCore:
 
     def _process(self, msg, received: float) -> None:
         params = self.params
+        cpu_start = time.thread_time()
         try:
             rgb = decode(msg, compressed=params.compressed, max_side=params.max_image_side)
             camera, imu = self._current_inputs(rgb.shape[1], rgb.shape[0])
@@ -248,14 +249,14 @@ class DetectorCore:
             self._skip(error.kind, str(error))
             return
         self._waiting_since = None
-        start = time.perf_counter()
+        start, cpu_before = time.perf_counter(), time.thread_time()
         try:
             with self._lock:
                 detections = self.predictor.predict(frame.rgb, frame.K, pitch=frame.pitch, roll=frame.roll)
         except (ValueError, RuntimeError) as error:
             self._skip("inference_error", f"inference failed: {error}")
             return
-        inference_s = time.perf_counter() - start
+        inference_s, inference_cpu_s = time.perf_counter() - start, time.thread_time() - cpu_before
         detections = keep_classes(detections, params.class_filter)
         self.markers_pub.publish(detections_to_markers(detections, msg.header))
         overlay = params.overlay == "on" or (
@@ -264,8 +265,9 @@ class DetectorCore:
             self.overlay_pub.publish(rgb_to_image(draw_overlay(frame.rgb, detections), msg.header))
         stamp = msg.header.stamp
         latency_s = self.node.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
+        glue_cpu_s = time.thread_time() - cpu_start - inference_cpu_s  # this thread's CPU outside predict
         self.stats.frame_done(inference_s, time.monotonic() - received, latency_s, len(detections), overlay,
-                              stamp_ns(msg.header))
+                              stamp_ns(msg.header), glue_cpu_s)
 
     def _skip(self, kind: str, text: str) -> None:
         self.stats.frame_skipped(kind)

@@ -47,8 +47,9 @@ class DetectorStats:
         self._inference_ms: deque[float] = deque(maxlen=WINDOW)
         self._latency_ms: deque[float] = deque(maxlen=WINDOW)
         self._processing_ms: deque[float] = deque(maxlen=WINDOW)
-        #: (image stamp ns, Predictor s, receipt→publish s) of the last frames, for benchmarks.
-        self.recent: deque[tuple[int | None, float, float]] = deque(maxlen=WINDOW)
+        #: (image stamp ns, Predictor s, receipt→publish s, worker CPU s outside the Predictor) of
+        #: the last frames, for benchmarks.
+        self.recent: deque[tuple[int | None, float, float, float]] = deque(maxlen=WINDOW)
 
     def frame_received(self, replaced_unprocessed: bool) -> None:
         """An image arrived; ``replaced_unprocessed``: it overwrote one never processed (a drop)."""
@@ -63,10 +64,11 @@ class DetectorStats:
             self.skipped[kind] += 1
 
     def frame_done(self, inference_s: float, processing_s: float, latency_s: float, detections: int,
-                   overlay: bool = False, stamp_ns: int | None = None) -> None:
-        """A frame was published: Predictor time, receipt→publish time, stamp→publish time."""
+                   overlay: bool = False, stamp_ns: int | None = None, glue_cpu_s: float = 0.0) -> None:
+        """A frame was published: Predictor time, receipt→publish time, stamp→publish time, and the
+        worker's CPU time outside the Predictor."""
         with self._lock:
-            self.recent.append((stamp_ns, inference_s, processing_s))
+            self.recent.append((stamp_ns, inference_s, processing_s, glue_cpu_s))
             self.processed += 1
             self.overlays += int(overlay)
             self.detections += detections
