@@ -40,28 +40,41 @@ def plot_curves(log_path: str | Path, out_png: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     train, val = read_log(log_path)
-    fig, (ax_loss, ax_val) = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, (ax_loss, ax_val) = plt.subplots(1, 2, figsize=(14, 6.5))
+    colours = plt.get_cmap("tab20").colors
     if train:
         its = [r["iter"] for r in train]
         keys = ["loss"] + sorted({k for r in train for k in r if k.startswith("loss_")})
-        for key in keys:
+        for n, key in enumerate(keys):
             ys = [r.get(key, float("nan")) for r in train]
-            line, = ax_loss.plot(its, _smooth(ys, SMOOTH_WINDOW), label=key, lw=2.0 if key == "loss" else 1.0)
-            ax_loss.plot(its, ys, color=line.get_color(), alpha=0.15, lw=0.5)
+            colour = "black" if key == "loss" else colours[n % len(colours)]
+            ax_loss.plot(its, _smooth(ys, SMOOTH_WINDOW), label=key, color=colour, lw=2.0 if key == "loss" else 1.0)
+            ax_loss.plot(its, ys, color=colour, alpha=0.15, lw=0.5)
         if all(r.get("loss", 0) > 0 for r in train):
             ax_loss.set_yscale("log")
         ax_lr = ax_loss.twinx()
-        ax_lr.plot(its, [r["lr"] for r in train], "k--", lw=0.8, label="lr")
-        ax_lr.set_ylabel("learning rate")
-        ax_loss.legend(fontsize=7, loc="upper right", ncol=2)
+        ax_lr.plot(its, [r["lr"] for r in train], "k--", lw=0.8)
+        ax_lr.set_ylabel("learning rate (dashed)")
+        ax_loss.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4)
     ax_loss.set_xlabel("iteration")
-    ax_loss.set_ylabel("training loss")
+    ax_loss.set_ylabel(f"training loss (running mean of {SMOOTH_WINDOW})")
     ax_loss.set_title("training")
     if val:
         its = [r["iter"] for r in val]
-        for key in sorted({k for r in val for k in r if k not in ("iter", "split")}):
-            ax_val.plot(its, [r.get(key, float("nan")) for r in val], marker="o", label=key)
-        ax_val.legend(fontsize=7)
+        keys = sorted({k for r in val for k in r if k not in ("iter", "split")})
+        losses, scores = [k for k in keys if k.startswith("val_loss")], [k for k in keys if not k.startswith("val_loss")]
+        for n, key in enumerate(losses):
+            ax_val.plot(its, [r.get(key, float("nan")) for r in val], marker="o", ms=3, label=key,
+                        color="black" if key == "val_loss" else colours[n % len(colours)])
+        ax_val.set_ylabel("validation loss")
+        if scores:
+            ax_ap = ax_val.twinx()
+            for key in scores:
+                ax_ap.plot(its, [r.get(key, float("nan")) for r in val], marker="s", ls=":", label=key)
+            ax_ap.set_ylim(0, 1)
+            ax_ap.set_ylabel("AP (dotted)")
+            ax_ap.legend(fontsize=7, loc="lower right")
+        ax_val.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4)
     else:
         ax_val.text(0.5, 0.5, "no validation runs", ha="center", va="center", transform=ax_val.transAxes)
     ax_val.set_xlabel("iteration")
