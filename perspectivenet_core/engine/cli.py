@@ -52,8 +52,9 @@ def resolve_config(args: argparse.Namespace) -> TrainConfig:
     """The run's TrainConfig: --config (+ --iters), or the run folder's config.json."""
     saved = args.out / CONFIG_FILE
     if args.config is None and saved.exists():
-        return TrainConfig.from_dict(json.loads(saved.read_text()), source=str(saved))
-    cfg = load_train_config(args.config or "compact")
+        cfg = TrainConfig.from_dict(json.loads(saved.read_text()), source=str(saved))
+    else:
+        cfg = load_train_config(args.config or "compact")
     if args.iters is not None:
         if args.iters < 1:
             raise ValueError(f"--iters must be >= 1; got {args.iters}")

@@ -130,6 +130,8 @@ class TrainConfig:
 
     def with_iters(self, max_iters: int) -> TrainConfig:
         """A copy trained for ``max_iters`` steps, lr steps / warm-up / consistency start scaled alike."""
+        if max_iters == self.max_iters:
+            return self
         scale = max_iters / self.max_iters
         return dataclasses.replace(
             self, max_iters=max_iters, lr_steps=tuple(max(1, round(s * scale)) for s in self.lr_steps),
