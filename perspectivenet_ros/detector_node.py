@@ -220,8 +220,15 @@ class DetectorCore:
     def _run(self) -> None:
         while not self._stop.is_set():
             item = self._slot.take(_POLL_S)
-            if item is not None:
+            if item is None:
+                continue
+            try:
                 self._process(*item)
+            except Exception as error:  # one frame never ends the worker (bad input has its own path)
+                if self._stop.is_set() or not self.node.context.ok():
+                    return  # shutting down: publishers may already be gone
+                self.stats.frame_skipped("internal_error")
+                self.node.get_logger().error(f"frame failed: {type(error).__name__}: {error}")
 
     def _current_inputs(self, width: int, height: int):
         """The latest CameraInfo (waiting up to INPUT_GRACE_S for one of the image's size) and Imu."""
