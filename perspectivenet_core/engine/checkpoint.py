@@ -104,6 +104,15 @@ def make_provenance(**fields: Any) -> dict[str, Any]:
     return base
 
 
+_FILE_MODE = 0o666
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_save(tensors: dict[str, Tensor], metadata: dict[str, str], path: str | Path) -> Path:
     """``save_file`` into a temporary file beside ``path``, then rename: a crash mid-write
     never leaves a truncated file under the final name."""
@@ -113,6 +122,7 @@ def atomic_save(tensors: dict[str, Tensor], metadata: dict[str, str], path: str 
     os.close(fd)
     try:
         save_file(tensors, tmp, metadata=metadata)
+        os.chmod(tmp, _FILE_MODE & ~_umask())  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
