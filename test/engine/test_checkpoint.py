@@ -165,3 +165,25 @@ def test_train_state_round_trip(tmp_path):
     assert opt2.state_dict()["param_groups"] == opt.state_dict()["param_groups"]
     with pytest.raises(CheckpointError, match="not a training-state"):
         load_state(_save(tmp_path / "model.safetensors"))
+
+
+def test_load_model_rejects_weights_that_do_not_fit_the_config(tmp_path):
+    from perspectivenet_core.categories import CLASSES
+    from perspectivenet_core.engine.checkpoint import load_model
+    from perspectivenet_core.model import ModelConfig, build_model
+
+    cfg = ModelConfig.tiny()
+    model = build_model(cfg)
+    good = save_checkpoint(tmp_path / "good.safetensors", model, config=cfg, class_names=CLASSES, provenance={})
+    loaded, meta = load_model(good)
+    assert not loaded.training and meta.model_config() == cfg
+    for k, v in model.state_dict().items():
+        assert torch.equal(loaded.state_dict()[k], v), k
+    narrower = save_checkpoint(tmp_path / "narrow.safetensors", model, config=ModelConfig.tiny(fc_dim=48),
+                               class_names=CLASSES, provenance={})
+    with pytest.raises(CheckpointError, match=r"narrow.safetensors.*shape mismatch.*fc6"):
+        load_model(narrower)
+    bad_cfg = save_checkpoint(tmp_path / "badcfg.safetensors", model, config={**cfg.to_dict(), "fc_dimm": 3},
+                              class_names=CLASSES, provenance={})
+    with pytest.raises(CheckpointError, match=r"badcfg.safetensors.*fc_dimm"):
+        load_model(bad_cfg)
