@@ -265,7 +265,10 @@ def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[Pe
     state, meta = load_checkpoint(path)
     cfg = meta.model_config()
     try:
-        model = build_model(cfg, torch.as_tensor(meta.class_mean_sizes, dtype=torch.float32))
+        # The weights come from the file: the trunk's training-time initialisation file
+        # (cfg.backbone_weights) is not read and need not exist here.
+        model = build_model(cfg, torch.as_tensor(meta.class_mean_sizes, dtype=torch.float32),
+                            load_backbone_weights=False)
     except (TypeError, ValueError) as err:
         raise CheckpointError(path, f"cannot build a model from the metadata's config: {err}") from err
     load_state_strict(model, state, path)

@@ -187,3 +187,17 @@ def test_load_model_rejects_weights_that_do_not_fit_the_config(tmp_path):
                               class_names=CLASSES, provenance={})
     with pytest.raises(CheckpointError, match=r"badcfg.safetensors.*fc_dimm"):
         load_model(bad_cfg)
+
+
+def test_load_model_does_not_need_the_training_time_backbone_file(tmp_path):
+    from perspectivenet_core.categories import CLASSES
+    from perspectivenet_core.engine.checkpoint import load_model
+    from perspectivenet_core.model import ModelConfig, build_model
+
+    cfg = ModelConfig.tiny()
+    model = build_model(cfg)
+    config = {**cfg.to_dict(), "backbone_weights": str(tmp_path / "gone" / "resnet18.pth")}
+    path = save_checkpoint(tmp_path / "c.safetensors", model, config=config, class_names=CLASSES, provenance={})
+    loaded, meta = load_model(path)
+    assert meta.config["backbone_weights"].endswith("resnet18.pth")
+    assert torch.equal(loaded.state_dict()["backbone.body.conv1.weight"], model.state_dict()["backbone.body.conv1.weight"])
