@@ -279,6 +279,7 @@ class Trainer:
                     bar.set_postfix(loss=f"{values['loss']:.3f}", lr=f"{values['lr']:.2g}")
                 if done % cfg.checkpoint_every == 0 and done < cfg.max_iters:  # the end saves below
                     self.save(done, final=False)
+                    self._plot()  # a long run's curves stay current
                 if self.eval_hook is not None and ((cfg.eval_every and done % cfg.eval_every == 0)
                                                    or done == cfg.max_iters):
                     self._evaluate(done, log)
@@ -291,19 +292,24 @@ class Trainer:
             if board is not None:
                 board.close()
         if stop < cfg.max_iters:  # interrupted on request: checkpoint, no final model
-            if stop % cfg.checkpoint_every and stop > start:
+            if stop % cfg.checkpoint_every and stop > start:  # (else the loop just saved and plotted)
                 self.save(stop)
+                self._plot()
             return TrainResult(self.out_dir, start, stop, None, logged_all)
         final_path = self.out_dir / FINAL_FILE
         if start < cfg.max_iters or not final_path.exists():
             final = self.save(cfg.max_iters, final=True)
         else:  # finished before: nothing to train, nothing to rewrite
             final = final_path if main else None
-        if main:
+        self._plot()
+        return TrainResult(self.out_dir, start, cfg.max_iters, final, logged_all)
+
+    def _plot(self) -> None:
+        """Redraw curves.png from the log (rank 0)."""
+        if self.info.is_main and (self.out_dir / LOG_FILE).exists():
             from .curves import plot_curves
 
             plot_curves(self.out_dir / LOG_FILE, self.out_dir / CURVES_FILE)
-        return TrainResult(self.out_dir, start, cfg.max_iters, final, logged_all)
 
     def _evaluate(self, done: int, log: Any) -> None:
         if log is not None:
