@@ -10,17 +10,23 @@ Targets are clamped to ``TARGET_RANGE`` there, so a ground-truth point far outsi
 the RoI (or at infinity) gives a bounded loss.
 
 Consistency losses (L_p = L_d1 + L_d2 + L_grav) use homogeneous image lines of the
-edges, ``l = p × q`` normalised to unit length (smoothly: ``l / sqrt(|l|² + ε)``):
+edges, ``l = p × q`` normalised to (at most) unit length, ``l / sqrt(|l|² + ε)`` with
+ε = LINE_EPS, which keeps gradients bounded for short or collapsed edges:
 
 * L_d1 / L_d2 (x / z edges, four each): concurrency of the four lines, the mean over
-  the 4 triples of ``|det[l_i, l_j, l_k]|``. ``|det| ≤ 1`` for unit vectors and is 0
+  the 4 triples of ``det[l_i, l_j, l_k]²``. ``|det| ≤ 1`` for unit vectors and is 0
   iff the three lines meet in one point — a point at infinity (parallel image lines)
   included — so the loss is bounded and exact for any projection of a cuboid.
 * L_grav (four vertical edges): *concurrency at the known vertical vanishing point*
-  ``v = K·g`` (g gravity in C from pitch/roll): the mean of ``|l̂_i · v̂|``. This is
+  ``v = K·g`` (g gravity in C from pitch/roll): the mean of ``(l̂_i · v̂)²``. This is
   zero for the exact projection of a gravity-aligned box under any pitch and roll
   (parallelism of the vertical edges' image slopes would be exact only at zero pitch),
   and bounded in [0, 1] with vertical or parallel edges.
+
+Both are squared rather than absolute: |·| pushes with constant strength right up to
+the optimum and, enabled on a poorly trained branch, drags the points towards the
+trivial solutions (collapsed edges) faster than L_pp pulls them back; the square's
+gradient vanishes at concurrency.
 """
 from __future__ import annotations
 
@@ -37,8 +43,10 @@ from ..geometry import perspective_points as project_boxes
 TARGET_RANGE = (-1.0, 2.0)
 #: Transition of every smooth L1 (torchvision's box regression value).
 SMOOTH_L1_BETA = 1.0 / 9.0
-#: Added to |l|² before the square root when normalising homogeneous lines.
-LINE_EPS = 1e-12
+#: Lines are normalised as l / sqrt(|l|² + LINE_EPS): unit length for edges much longer than
+#: sqrt(LINE_EPS) = 0.1 of the extended RoI, shorter edges (unreliable directions, huge
+#: gradients when unit-normalised) are down-weighted; concurrency (the zero set) is unchanged.
+LINE_EPS = 1e-2
 
 
 def _bounded(points: Tensor) -> Tensor:
@@ -64,7 +72,7 @@ def perspective_point_loss(pred: Tensor, target: Tensor) -> Tensor:
 
 
 def _unit_lines(points: Tensor, edges: tuple[tuple[int, int], ...]) -> Tensor:
-    """Unit homogeneous lines through the corner pairs ``edges``: Tensor[N, E, 3]."""
+    """Homogeneous lines through the corner pairs ``edges``, norm < 1 (≈ 1 unless short): Tensor[N, E, 3]."""
     corners = _bounded(points)[:, 1:]  # corner i at points index i + 1
     hom = torch.cat([corners, torch.ones_like(corners[..., :1])], -1)
     i, j = zip(*edges)
@@ -73,20 +81,20 @@ def _unit_lines(points: Tensor, edges: tuple[tuple[int, int], ...]) -> Tensor:
 
 
 def concurrency_loss(points: Tensor, edges: tuple[tuple[int, int], ...]) -> Tensor:
-    """Mean ``|det|`` over all triples of the edges' unit image lines (0 iff concurrent).
+    """Mean ``det²`` over all triples of the edges' unit image lines (0 iff concurrent).
 
     Args:
         points (Tensor[N, 9, 2]): perspective points (any affine image coordinates).
         edges: corner index pairs (``X_EDGES`` or ``Z_EDGES``).
     Returns:
-        scalar in [0, 1].
+        scalar in [0, 1] (mean of squared determinants).
     """
     if points.shape[0] == 0:
         return _zero(points)
     lines = _unit_lines(points, edges)
     dets = [torch.sum(lines[:, a] * torch.linalg.cross(lines[:, b], lines[:, c], dim=-1), -1)
             for a, b, c in itertools.combinations(range(len(edges)), 3)]
-    return torch.stack(dets, -1).abs().mean()
+    return torch.stack(dets, -1).square().mean()
 
 
 def vertical_vanishing_point(rois: Tensor, K: Tensor, pitch: Tensor, roll: Tensor) -> Tensor:
@@ -106,7 +114,7 @@ def vertical_vanishing_point(rois: Tensor, K: Tensor, pitch: Tensor, roll: Tenso
 
 
 def gravity_loss(points: Tensor, vanishing_point: Tensor) -> Tensor:
-    """L_grav: mean ``|l̂ · v̂|`` of the vertical edges' unit lines and the vertical vanishing point.
+    """L_grav: mean ``(l̂ · v̂)²`` of the vertical edges' unit lines and the vertical vanishing point.
 
     Args:
         points (Tensor[N, 9, 2]): normalised extended-RoI coordinates.
@@ -117,7 +125,7 @@ def gravity_loss(points: Tensor, vanishing_point: Tensor) -> Tensor:
     if points.shape[0] == 0:
         return _zero(points, vanishing_point)
     lines = _unit_lines(points, VERTICAL_EDGES)
-    return (lines * vanishing_point[:, None, :].to(lines.dtype)).sum(-1).abs().mean()
+    return (lines * vanishing_point[:, None, :].to(lines.dtype)).sum(-1).square().mean()
 
 
 def perspective_consistency_losses(points: Tensor, rois: Tensor, K: Tensor, pitch: Tensor,
