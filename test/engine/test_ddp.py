@@ -29,6 +29,7 @@ images_per_forward: 1
 max_iters: 1
 warmup_iters: 0
 lr: 0.05
+grad_clip_norm: null     # clipping would hide a wrong gradient scale (sum vs mean)
 flip_prob: 0.5
 box_jitter: 0.1
 seed: 5
@@ -68,4 +69,5 @@ def test_two_processes_equal_one(tmp_path):
     moved = max((w_one[k] - v).abs().max().item() for k, v in init.state_dict().items() if v.is_floating_point())
     assert moved > 1e-3, "the step did not change the parameters; the comparison would prove nothing"
     worst = max((w_ddp[k] - w_one[k]).abs().max().item() for k in w_one if w_one[k].is_floating_point())
+    print(f"\none SGD step moved parameters by up to {moved:.3g}; 2 processes vs 1 differ by {worst:.3g}")
     assert worst < 1e-5, f"parameters differ by {worst}"
