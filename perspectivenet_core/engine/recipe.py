@@ -1,0 +1,229 @@
+"""The recipe of the shipped default model: data, training, test evaluation, publication.
+
+    python -m perspectivenet_core.engine.recipe [--cache DIR] [--device cpu|cuda|auto]
+        [--steps data,train,eval,publish] [--dry-run]          # = make train-default
+
+Steps (each prints the command it runs; every step may be rerun):
+
+1. ``data``: the SynthRooms splits under ``CACHE/synthrooms/`` (:data:`SPLITS`), each only
+   if missing. A split is generated into ``.NAME.tmp`` and renamed when complete, so an
+   interrupted generation restarts cleanly.
+2. ``train``: ``perspectivenet-train --config config/train_default.yaml`` on
+   ``CACHE/runs/default`` (resumable: rerunning continues where it stopped; a finished
+   run is left as it is).
+3. ``eval``: ``perspectivenet-eval --checkpoint runs/default/model.safetensors`` on the
+   ``test`` and ``test_730x530`` splits into ``runs/default/eval_test*/``.
+4. ``publish``: copies the model to ``perspectivenet_core/models/default.safetensors``
+   (refused above :data:`MAX_MODEL_MB`), and ``curves.png`` plus the two evaluations'
+   reports and plots (small files; no predictions) into ``docs/results/``.
+
+``CACHE`` is ``--cache``, else ``$PN_CACHE``, else ``~/.cache/perspectivenet``. ``--tiny``
+runs the same steps at toy scale (a few scenes at 128×96, the ``tiny`` preset, 2
+iterations) for tests; use it with a temporary ``--cache`` and ``--model-out`` /
+``--results-out`` outside the checkout. The sample-bag figures quoted in the README
+(``docs/results/sample_bag.json``) come from ``make results`` (perspectivenet_ros.demo).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+#: The repository checkout this module lives in (config/, docs/, perspectivenet_core/models/).
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_CONFIG = REPO / "config" / "train_default.yaml"
+DEFAULT_MODEL_OUT = REPO / "perspectivenet_core" / "models" / "default.safetensors"
+DEFAULT_RESULTS_OUT = REPO / "docs" / "results"
+RUN_NAME = "default"
+STEPS = ("data", "train", "eval", "publish")
+#: Largest model file the repository ships.
+MAX_MODEL_MB = 25.0
+#: Files of an evaluation folder that are published (predictions.json stays in the cache).
+EVAL_FILES = ("report.json", "report.md", "pr_curves.png", "pp_error_hist.png")
+
+
+@dataclass(frozen=True)
+class Split:
+    """One SynthRooms split: folder name, first seed, number of scenes, image size."""
+
+    name: str
+    seed: int
+    num: int
+    size: tuple[int, int]
+
+
+#: The default model's data: train / val / test at the training camera, and a test split at
+#: a camera size never used in training. Seed ranges are disjoint.
+SPLITS = (
+    Split("train", 0, 2000, (640, 480)),
+    Split("val", 1_000_000, 200, (640, 480)),
+    Split("test", 2_000_000, 200, (640, 480)),
+    Split("test_730x530", 2_100_000, 100, (730, 530)),
+)
+#: The evaluations: (split, output folder in the run).
+EVALS = (("test", "eval_test"), ("test_730x530", "eval_test_730x530"))
+TINY_SPLITS = tuple(Split(s.name, s.seed, n, size) for s, n, size in zip(
+    SPLITS, (4, 2, 2, 2), ((128, 96), (128, 96), (128, 96), (146, 106))))
+
+
+def default_cache() -> Path:
+    """``$PN_CACHE``, else ``~/.cache/perspectivenet``."""
+    env = os.environ.get("PN_CACHE")
+    return Path(env).expanduser() if env else Path.home() / ".cache" / "perspectivenet"
+
+
+class Recipe:
+    """The recipe's steps on one cache folder; ``dry_run`` prints the commands without running them."""
+
+    def __init__(self, cache: Path, *, config: Path | str = DEFAULT_CONFIG, device: str = "auto",
+                 threads: int | None = None, workers: int | None = None, iters: int | None = None,
+                 splits: tuple[Split, ...] = SPLITS, model_out: Path = DEFAULT_MODEL_OUT,
+                 results_out: Path = DEFAULT_RESULTS_OUT, dry_run: bool = False) -> None:
+        self.cache, self.config, self.device, self.threads = Path(cache), config, device, threads
+        self.workers, self.iters, self.splits, self.dry_run = workers, iters, splits, dry_run
+        self.model_out, self.results_out = Path(model_out), Path(results_out)
+        self.run_dir = self.cache / "runs" / RUN_NAME
+
+    def split_json(self, name: str) -> Path:
+        return self.cache / "synthrooms" / name / "synthrooms.json"
+
+    def _say(self, text: str) -> None:
+        print(f"[recipe] {text}", flush=True)
+
+    def _run(self, cmd: list[str]) -> None:
+        self._say("$ " + shlex.join(cmd))
+        if not self.dry_run:
+            subprocess.run(cmd, check=True)
+
+    def data(self) -> None:
+        """Generate each missing split (into a temp folder, renamed when complete)."""
+        for split in self.splits:
+            final = self.cache / "synthrooms" / split.name
+            if (final / "synthrooms.json").is_file():
+                self._say(f"data: {final} exists; kept")
+                continue
+            if final.exists():
+                raise RuntimeError(f"{final} exists without synthrooms.json; remove it to regenerate")
+            tmp = final.with_name(f".{split.name}.tmp")
+            self._say(f"data: generating {split.name} (seeds {split.seed}..{split.seed + split.num - 1}, "
+                      f"{split.size[0]}x{split.size[1]}) into {tmp}")
+            if tmp.exists() and not self.dry_run:
+                shutil.rmtree(tmp)  # an interrupted earlier attempt
+            cmd = [sys.executable, "-m", "perspectivenet_core.data.synth.cli", "--out", str(tmp),
+                   "--num", str(split.num), "--seed", str(split.seed), "--size", "{}x{}".format(*split.size),
+                   "--format", "json"] + (["--workers", str(self.workers)] if self.workers else [])
+            self._run(cmd)
+            self._say(f"data: rename {tmp} -> {final}")
+            if not self.dry_run:
+                tmp.rename(final)
+
+    def train(self) -> None:
+        """Train (or continue training) ``runs/default``."""
+        if (self.run_dir / "model.safetensors").is_file() and self.iters is None:
+            self._say(f"train: {self.run_dir / 'model.safetensors'} exists; the run is finished")
+            return
+        cmd = [sys.executable, "-m", "perspectivenet_core.engine.cli", "--config", str(self.config),
+               "--data", str(self.split_json("train")), "--out", str(self.run_dir), "--device", self.device,
+               "--no-progress"]
+        cmd += ["--threads", str(self.threads)] if self.threads else []
+        cmd += ["--iters", str(self.iters)] if self.iters else []
+        self._say(f"train: {self.run_dir} ({'resuming' if (self.run_dir / 'train_state.safetensors').exists() else 'new run'})")
+        self._run(cmd)
+
+    def eval(self) -> None:
+        """Evaluate the final model on both test splits."""
+        model = self.run_dir / "model.safetensors"
+        if not model.is_file() and not self.dry_run:
+            raise FileNotFoundError(f"{model}: no final model yet (run the train step to the end)")
+        device = "cpu" if self.device == "auto" else self.device
+        for split, folder in EVALS:
+            self._say(f"eval: {model.name} on {split} -> {self.run_dir / folder}")
+            self._run([sys.executable, "-m", "perspectivenet_core.evaluation.cli", "--gt", str(self.split_json(split)),
+                       "--checkpoint", str(model), "--out", str(self.run_dir / folder), "--device", device,
+                       "--method", f"PerspectiveNet default ({split})"])
+
+    def publish(self) -> None:
+        """Copy the model into the package and the small result files into docs/results/."""
+        model = self.run_dir / "model.safetensors"
+        copies = [(model, self.model_out), (self.run_dir / "curves.png", self.results_out / "curves.png")]
+        copies += [(self.run_dir / folder / name, self.results_out / split / name)
+                   for split, folder in EVALS for name in EVAL_FILES]
+        if not self.dry_run:
+            if not model.is_file():
+                raise FileNotFoundError(f"{model}: no final model to publish")
+            size_mb = model.stat().st_size / 2**20
+            if size_mb > MAX_MODEL_MB:
+                raise ValueError(f"{model}: {size_mb:.1f} MB exceeds the shipped-model limit of {MAX_MODEL_MB} MB")
+        for src, dst in copies:
+            if not self.dry_run and not src.is_file():
+                self._say(f"publish: {src} missing; skipped")
+                continue
+            self._say(f"publish: {src} -> {dst}")
+            if not self.dry_run:
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(src, dst)
+
+    def run(self, steps: tuple[str, ...] = STEPS) -> None:
+        self._say(f"cache {self.cache}; config {self.config}; device {self.device}; steps {','.join(steps)}"
+                  + (" (dry run)" if self.dry_run else ""))
+        for step in steps:
+            getattr(self, step)()
+        self._say("done")
+
+
+def _steps(text: str) -> tuple[str, ...]:
+    steps = tuple(s.strip() for s in text.split(",") if s.strip())
+    bad = [s for s in steps if s not in STEPS]
+    if bad or not steps:
+        raise argparse.ArgumentTypeError(f"unknown step(s) {bad or text!r}; choose from {','.join(STEPS)}")
+    return steps
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m perspectivenet_core.engine.recipe",
+                                description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--cache", type=Path, default=None, help="data and run folder (default $PN_CACHE or "
+                                                            "~/.cache/perspectivenet)")
+    p.add_argument("--device", default="auto", help="training/evaluation device: cpu | cuda | auto")
+    p.add_argument("--steps", type=_steps, default=STEPS, help=f"comma-separated subset of {','.join(STEPS)}")
+    p.add_argument("--config", default=None, help=f"training config (default {DEFAULT_CONFIG.relative_to(REPO)})")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads for training")
+    p.add_argument("--workers", type=int, default=None, help="SynthRooms processes (default: all cores)")
+    p.add_argument("--model-out", type=Path, default=DEFAULT_MODEL_OUT, help="where publish copies the model")
+    p.add_argument("--results-out", type=Path, default=DEFAULT_RESULTS_OUT, help="where publish copies reports")
+    p.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
+    p.add_argument("--tiny", action="store_true", help="toy scale for tests: tiny splits, tiny preset, 2 iterations")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    cache = args.cache or default_cache()
+    if args.tiny:
+        recipe = Recipe(cache, config=args.config or "tiny", device=args.device, threads=args.threads or 1,
+                        workers=args.workers or 1, iters=2, splits=TINY_SPLITS, model_out=args.model_out,
+                        results_out=args.results_out, dry_run=args.dry_run)
+    else:
+        recipe = Recipe(cache, config=args.config or DEFAULT_CONFIG, device=args.device, threads=args.threads,
+                        workers=args.workers, model_out=args.model_out, results_out=args.results_out,
+                        dry_run=args.dry_run)
+    try:
+        recipe.run(args.steps)
+    except subprocess.CalledProcessError as error:
+        print(f"recipe: error: step command failed with status {error.returncode}: {shlex.join(error.cmd)}",
+              file=sys.stderr)
+        return error.returncode or 1
+    except (FileNotFoundError, ValueError, RuntimeError) as error:
+        print(f"recipe: error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
