@@ -75,9 +75,10 @@ def detector_params(args: argparse.Namespace, topics: BagTopics) -> DetectorPara
     gravity = args.gravity if args.gravity != "auto" else ("imu" if topics.imu else "model")
     params = DetectorParams(model_path=args.model or "", device=args.device, score_threshold=args.score_threshold,
                             max_detections=args.max_detections, gravity_source=gravity,
+                            pitch_deg=args.pitch_deg, roll_deg=args.roll_deg,
                             overlay="off" if args.no_overlay else "on", input_reliability="reliable",
                             compressed=topics.compressed, warn_throttle_s=1.0)
-    for name in ("device", "score_threshold", "max_detections", "gravity_source"):
+    for name in ("device", "score_threshold", "max_detections", "gravity_source", "pitch_deg", "roll_deg"):
         reason = check(name, getattr(params, name))
         if reason is not None:
             raise ParameterError(reason.replace("parameter", "option", 1))
@@ -171,6 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--max-detections", type=int, default=100)
     parser.add_argument("--gravity", choices=("auto", "model", "imu", "fixed"), default="auto",
                         help="auto: the bag's Imu when it has one, else the learned camera head")
+    parser.add_argument("--pitch-deg", type=float, default=0.0, help="--gravity fixed: camera pitch (> 0 looking down)")
+    parser.add_argument("--roll-deg", type=float, default=0.0, help="--gravity fixed: camera roll")
     parser.add_argument("--no-overlay", action="store_true", help="do not record /perspectivenet/overlay")
     parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's own choice)")
     parser.add_argument("--frame-timeout", type=float, default=30.0,

@@ -122,8 +122,8 @@ class NodeRunner:
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         overrides = [Parameter(name, value=getattr(self.params, name)) for name in
-                     ("score_threshold", "max_detections", "gravity_source", "overlay", "input_reliability",
-                      "compressed", "warn_throttle_s", "device")]
+                     ("score_threshold", "max_detections", "gravity_source", "pitch_deg", "roll_deg", "overlay",
+                      "input_reliability", "compressed", "warn_throttle_s", "device")]
         topics = self.topics
         remaps = ["--ros-args", "-r", f"{'image/compressed' if topics.compressed else 'image'}:={topics.image}",
                   "-r", f"camera_info:={topics.camera_info}"] + (["-r", f"imu:={topics.imu}"] if topics.imu else [])
@@ -222,4 +222,5 @@ class NodeRunner:
         stats = self.node.stats.snapshot()
         return {"frames_sent": self.sent, "frames_with_markers": len(self._answers),
                 "frames_dropped_by_node": stats["frames_dropped"], "frames_skipped": stats["frames_skipped"],
-                "frames_timed_out": self.timeouts}
+                "frames_timed_out": self.timeouts, "node_inference_ms": stats["inference_ms"],
+                "node_processing_ms": stats["processing_ms"]}
