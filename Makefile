@@ -5,7 +5,7 @@ PYTHON ?= python3
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: venv test clean
+.PHONY: venv test clean demo demo-real sample-bag train-default results bench
 
 venv: $(STAMP)
 
@@ -14,12 +14,44 @@ $(STAMP): requirements.txt setup.py setup.cfg
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install -r requirements.txt
 	$(VENV)/bin/python -m pip install --no-deps --no-build-isolation -e .
+	@# ament_python puts console scripts in lib/perspectivenet_ros/ (setup.cfg): expose them on the venv's bin/
+	@if [ -d $(VENV)/lib/perspectivenet_ros ]; then for f in $(VENV)/lib/perspectivenet_ros/*; do \
+		ln -sf ../lib/perspectivenet_ros/$$(basename $$f) $(VENV)/bin/$$(basename $$f); done; fi
 	touch $@
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q test $(PYTEST_ARGS)
 
-# Later targets (demo, train-default, bench) join here with the code they run.
+DEMO_OUT ?= demo_output
+DEVICE ?= auto
+
+# The shipped model on the shipped sample bag, through the ROS node over DDS: output bag,
+# overlays, evaluation report and a summary in $(DEMO_OUT)/.
+demo: $(STAMP)
+	$(VENV)/bin/python -m perspectivenet_ros.demo --out $(DEMO_OUT)
+
+# Five real SUN RGB-D photos (../shared/data/sunrgbd_samples) through the node: overlays only.
+demo-real: $(STAMP)
+	$(VENV)/bin/python -m perspectivenet_ros.demo --real --out $(DEMO_OUT)/real
+
+# Regenerates data/sample_bag/ (deterministic: SynthRooms test seeds 2000000..2000019).
+sample-bag: $(STAMP)
+	$(VENV)/bin/python -m perspectivenet_core.data.sample_bag --out data/sample_bag
+
+# The default model from scratch (data into $$PN_CACHE or ~/.cache/perspectivenet, resumable
+# training, test evaluations, copy into the package and docs/results/), then `make results`.
+train-default: $(STAMP)
+	$(VENV)/bin/python -m perspectivenet_core.engine.recipe --device $(DEVICE)
+	$(MAKE) results
+
+# The shipped model's sample-bag figures (docs/results/sample_bag.json, the regression
+# test's reference) and the README figure (docs/overlay.png).
+results: $(STAMP)
+	$(VENV)/bin/python -m perspectivenet_ros.demo --through direct --out $(DEMO_OUT)/results --record-results
+
+# Every benchmark in bench/ with small N; all figures in bench_results.json.
+bench: $(STAMP)
+	$(VENV)/bin/python bench/run_all.py --out bench_results.json
 
 # Removes build outputs; keeps the venv (rm -rf $(VENV) to rebuild it).
 clean:

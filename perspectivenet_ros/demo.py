@@ -1,0 +1,271 @@
+"""``make demo`` and ``make demo-real``: the shipped model on the sample bag, and on real photos.
+
+    python -m perspectivenet_ros.demo [--out demo_output] [--frames N] [--through node|direct]
+    python -m perspectivenet_ros.demo --real [--out demo_output/real] [--pitch-deg 15]
+    python -m perspectivenet_ros.demo --through direct --record-results      # = make results
+
+Sample bag (``data/sample_bag``, SynthRooms test scenes with ground truth): the bag is
+replayed through the detector node over DDS (perspectivenet-replay's ``--through node
+--fast --eval``, the Imu as gravity source), and OUT receives
+
+- ``bag/``: the output bag (inputs + ``/perspectivenet/markers`` + ``/perspectivenet/overlay``),
+- ``bag_eval/``: the evaluation report (report.json, report.md, plots),
+- ``overlays/``: a few overlay frames as PNG,
+- ``summary.json``: frames, detections, mAP@0.15, perspective-point error, latency (also printed).
+
+``--frames N`` replays only the first N frames (copied raw into ``OUT/input_bag``).
+``--record-results`` also writes the figures to ``docs/results/sample_bag.json`` (the
+regression test's reference, quoted in the README) and one overlay to ``docs/overlay.png``.
+
+Real images (``--real``): the five SUN RGB-D photos of ``../shared/data/sunrgbd_samples/N/``
+(``img.jpg``, ``cam_K.txt``) are written into a JPEG bag with their K and replayed
+through the node; their camera pitch/roll are unknown, so gravity is fixed at a typical
+indoor pitch (``--pitch-deg``, roll 0). Output: ``OUT/bag`` and ``OUT/overlays/``; there is
+no ground truth, so no accuracy figure.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from perspectivenet_core.data.bag import BagError, iter_messages
+
+from . import replay as replay_tool
+from .recorder import EVAL_SUFFIX, BagRecorder, evaluate_bag
+from .runners import OVERLAY_TOPIC
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLE_BAG = REPO / "data" / "sample_bag"
+REAL_DIR = REPO.parent / "shared" / "data" / "sunrgbd_samples"
+RESULTS_JSON = REPO / "docs" / "results" / "sample_bag.json"
+README_OVERLAY = REPO / "docs" / "overlay.png"
+#: Largest README figure (bytes).
+MAX_FIGURE_BYTES = 300 * 1024
+#: Typical downward pitch of a hand-held / tripod indoor camera, used when none is known.
+TYPICAL_PITCH_DEG = 15.0
+OUTPUTS = ("input_bag", "bag", "bag" + EVAL_SUFFIX, "overlays", "summary.json")
+
+
+def truncate_bag(src: Path, dst: Path, frames: int) -> int:
+    """Copy the messages of the first ``frames`` images of ``src`` (raw CDR) into a new bag ``dst``.
+
+    A frame's messages share its stamp (write_bag's layout): everything logged before the
+    (frames+1)-th image's time is kept. Returns the number of images copied.
+    """
+    info = replay_tool.inspect_bag(src)
+    image_times = [t for topic, _, t, _ in iter_messages(src, [info.image], deserialize=False)]
+    if frames >= len(image_times):
+        frames = len(image_times)
+    cutoff = image_times[frames] if frames < len(image_times) else None
+    with BagRecorder(dst) as out:
+        for topic, msgtype, t, raw in iter_messages(src, deserialize=False):
+            if cutoff is not None and t >= cutoff:
+                break
+            out.write_raw(topic, msgtype, t, raw)
+    return frames
+
+
+def extract_overlays(bag: Path, out_dir: Path, count: int) -> list[Path]:
+    """Write ``count`` overlay frames of ``bag``, evenly spread over it, as PNGs; returns their paths."""
+    import cv2
+
+    from perspectivenet_core.data.bag import image_from_msg
+
+    stamps = [t for _, _, t, _ in iter_messages(bag, [OVERLAY_TOPIC], deserialize=False)]
+    if not stamps or count <= 0:
+        return []
+    picks = {int(i) for i in np.unique(np.linspace(0, len(stamps) - 1, min(count, len(stamps))).round())}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for i, (_, _, _, msg) in enumerate(iter_messages(bag, [OVERLAY_TOPIC])):
+        if i in picks:
+            path = out_dir / f"overlay_{i:03d}.png"
+            if not cv2.imwrite(str(path), cv2.cvtColor(image_from_msg(msg), cv2.COLOR_RGB2BGR)):
+                raise OSError(f"{path}: OpenCV could not write the overlay")
+            paths.append(path)
+    return paths
+
+
+def _replay(bag: Path, out_bag: Path, *, through: str, model: str | None, score_threshold: float,
+            gravity: str = "auto", pitch_deg: float = 0.0, threads: int | None = None) -> dict:
+    """perspectivenet-replay BAG --out OUT_BAG --through T --fast (the tool's own functions, in process)."""
+    argv = [str(bag), "--out", str(out_bag), "--through", through, "--fast", "--gravity", gravity,
+            "--pitch-deg", str(pitch_deg), "--score-threshold", str(score_threshold)]
+    argv += ["--model", model] if model else []
+    args = replay_tool.build_parser().parse_args(argv)
+    return replay_tool.replay(bag, out_bag, args)
+
+
+def _clean(out: Path) -> None:
+    for name in OUTPUTS:
+        path = out / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        elif path.exists():
+            path.unlink()
+
+
+def summarize(replayed: dict, report: dict | None) -> dict:
+    """The demo's figures from the replay summary and the evaluation report."""
+    out = {"frames": replayed.get("frames"), "frames_answered": replayed.get("frames_answered"),
+           "detections": replayed.get("detections"), "through": replayed.get("through"),
+           "replay_fps": replayed.get("fps"), "node_inference_ms": replayed.get("node_inference_ms"),
+           "node_processing_ms": replayed.get("node_processing_ms")}
+    if report is not None:
+        match = report["errors"][next(k for k in report["errors"] if k.startswith("match_2d"))]
+        out.update({"metric": report["main"]["metric"], "mAP": report["main"]["mAP"],
+                    "mAP_all": report["main"]["mAP_all"],
+                    "per_class_AP": report[report["main"]["metric"]]["per_class"],
+                    "pp_error_px_mean": match["pp_px"]["mean"], "pp_error_px_median": match["pp_px"]["median"],
+                    "matched_pairs": match["n_pairs"]})
+    return out
+
+
+def run_sample(out: Path, *, bag: Path = SAMPLE_BAG, frames: int | None = None, through: str = "node",
+               model: str | None = None, score_threshold: float = 0.5, overlays: int = 4) -> dict:
+    """The sample-bag demo into ``out``; returns the summary (also written to ``out/summary.json``)."""
+    out.mkdir(parents=True, exist_ok=True)
+    _clean(out)
+    if frames is not None:
+        truncate_bag(bag, out / "input_bag", frames)
+        bag = out / "input_bag"
+    print(f"[demo] replaying {bag} through the {through} with {model or 'the shipped default model'}", flush=True)
+    replayed = _replay(bag, out / "bag", through=through, model=model, score_threshold=score_threshold)
+    print(f"[demo] evaluating {out / 'bag'} against /ground_truth/markers", flush=True)
+    report, files = evaluate_bag(out / "bag", replay_tool.MARKERS_TOPIC)
+    summary = summarize(replayed, report)
+    summary.update({"input": str(bag), "model": model or "default", "score_threshold": score_threshold,
+                    "gravity": "imu", "report": str(files.get("report.json", out / "bag_eval")),
+                    "overlays": [str(p) for p in extract_overlays(out / "bag", out / "overlays", overlays)]})
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+def _load_real(folder: Path):
+    """ImageRecords (no objects) of ``folder/N/img.jpg`` with ``cam_K.txt``, N in sorted order."""
+    import cv2
+
+    from perspectivenet_core.data.records import ImageRecord
+
+    records = []
+    dirs = sorted((d for d in folder.iterdir() if (d / "img.jpg").is_file()), key=lambda d: d.name)
+    if not dirs:
+        raise FileNotFoundError(f"{folder}: no N/img.jpg images")
+    for i, d in enumerate(dirs):
+        bgr = cv2.imread(str(d / "img.jpg"), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise FileNotFoundError(f"{d / 'img.jpg'}: unreadable image")
+        K = np.loadtxt(d / "cam_K.txt").reshape(3, 3)
+        h, w = bgr.shape[:2]
+        records.append(ImageRecord(image_id=i, width=w, height=h, K=K, pitch=0.0, roll=0.0,
+                                   image=cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)))
+    return records
+
+
+def run_real(out: Path, *, folder: Path = REAL_DIR, through: str = "node", model: str | None = None,
+             score_threshold: float = 0.5, pitch_deg: float = TYPICAL_PITCH_DEG) -> dict:
+    """The real-image demo into ``out``: bag of the photos, replay with fixed gravity, all overlays."""
+    from perspectivenet_core.data.bag import write_bag
+
+    out.mkdir(parents=True, exist_ok=True)
+    _clean(out)
+    records = _load_real(folder)
+    write_bag(out / "input_bag", records, image_format="jpeg", with_imu=False, with_ground_truth=False, rate_hz=1.0)
+    print(f"[demo] {len(records)} real images from {folder}; gravity fixed at pitch {pitch_deg:g} deg, roll 0 "
+          "(their true pitch/roll are unknown)", flush=True)
+    replayed = _replay(out / "input_bag", out / "bag", through=through, model=model, score_threshold=score_threshold,
+                       gravity="fixed", pitch_deg=pitch_deg)
+    summary = summarize(replayed, None)
+    summary.update({"input": str(folder), "gravity": f"fixed pitch {pitch_deg:g} deg, roll 0",
+                    "score_threshold": score_threshold,
+                    "overlays": [str(p) for p in extract_overlays(out / "bag", out / "overlays", len(records))]})
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+def record_results(summary: dict, results_json: Path = RESULTS_JSON, figure: Path = README_OVERLAY) -> None:
+    """Write the reference figures (``docs/results/sample_bag.json``) and the README overlay."""
+    import cv2
+
+    keep = ("frames", "detections", "metric", "mAP", "mAP_all", "per_class_AP", "pp_error_px_mean",
+            "pp_error_px_median", "matched_pairs", "score_threshold", "model")
+    results_json.parent.mkdir(parents=True, exist_ok=True)
+    results_json.write_text(json.dumps({k: summary.get(k) for k in keep}, indent=1) + "\n")
+    if summary["overlays"]:
+        image = cv2.imread(summary["overlays"][len(summary["overlays"]) // 2])
+        for scale in (1.0, 0.75, 0.5):  # the README figure stays small
+            small = image if scale == 1.0 else cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+            ok, png = cv2.imencode(".png", small, [cv2.IMWRITE_PNG_COMPRESSION, 9])
+            if ok and len(png) <= MAX_FIGURE_BYTES:
+                figure.write_bytes(png.tobytes())
+                break
+    print(f"[demo] recorded {results_json} and {figure}", flush=True)
+
+
+def _fmt(value, spec: str, scale: float = 1.0) -> str:
+    return "n/a" if value is None else format(value * scale, spec)
+
+
+def print_summary(summary: dict, out: Path) -> None:
+    lines = [f"frames {summary['frames']} (answered {summary['frames_answered']}), detections {summary['detections']}"]
+    if "mAP" in summary:
+        lines.append(f"{summary['metric']} mAP (main classes) {_fmt(summary['mAP'], '.1f', 100)} %, all classes "
+                     f"{_fmt(summary['mAP_all'], '.1f', 100)} %; perspective-point error "
+                     f"{_fmt(summary['pp_error_px_mean'], '.1f')} px mean over {summary['matched_pairs']} matches")
+    lines.append(f"latency: Predictor {_fmt(summary['node_inference_ms'], '.0f')} ms, image received to markers "
+                 f"published {_fmt(summary['node_processing_ms'], '.0f')} ms (node medians); replay "
+                 f"{_fmt(summary['replay_fps'], '.2f')} frames/s")
+    lines.append(f"output: {out}/ (bag/, overlays/, summary.json" + (", bag_eval/)" if "mAP" in summary else ")"))
+    print("\n".join("[demo] " + line for line in lines), flush=True)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m perspectivenet_ros.demo", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, default=None, help="output folder (default demo_output, --real: demo_output/real)")
+    p.add_argument("--bag", type=Path, default=SAMPLE_BAG, help="input bag with ground truth")
+    p.add_argument("--frames", type=int, default=None, help="replay only the first N frames")
+    p.add_argument("--through", choices=("node", "direct"), default="node")
+    p.add_argument("--model", default=None, help="checkpoint (default: the shipped model)")
+    p.add_argument("--score-threshold", type=float, default=0.5)
+    p.add_argument("--overlays", type=int, default=4, help="overlay PNGs to write")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--real", action="store_true", help="the SUN RGB-D photos instead of the sample bag")
+    p.add_argument("--real-dir", type=Path, default=REAL_DIR)
+    p.add_argument("--pitch-deg", type=float, default=TYPICAL_PITCH_DEG, help="--real: fixed camera pitch")
+    p.add_argument("--record-results", action="store_true",
+                   help="write docs/results/sample_bag.json and docs/overlay.png (make results)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    import torch
+
+    torch.set_num_threads(max(1, args.threads))
+    try:
+        if args.real:
+            out = args.out or REPO / "demo_output" / "real"
+            summary = run_real(out, folder=args.real_dir, through=args.through, model=args.model,
+                               score_threshold=args.score_threshold, pitch_deg=args.pitch_deg)
+        else:
+            if args.record_results and (args.frames is not None or args.bag != SAMPLE_BAG):
+                raise ValueError("--record-results records the whole shipped sample bag; drop --frames/--bag")
+            out = args.out or REPO / "demo_output"
+            summary = run_sample(out, bag=args.bag, frames=args.frames, through=args.through, model=args.model,
+                                 score_threshold=args.score_threshold, overlays=args.overlays)
+            if args.record_results:
+                record_results(summary)
+    except (BagError, FileNotFoundError, ValueError) as error:  # ParameterError is a ValueError
+        print(f"demo: error: {error}", file=sys.stderr)
+        return 2
+    print_summary(summary, out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
