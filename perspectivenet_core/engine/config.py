@@ -85,7 +85,7 @@ class TrainConfig:
         return cls(model=ModelConfig.paper(), short_side=800, flip_prob=0.5, box_jitter=0.05, batch_size=32,
                    lr=0.01, momentum=0.9, weight_decay=1e-4, max_iters=40_000, lr_steps=(30_000, 35_000),
                    warmup_iters=1000, warmup_factor=1e-3, grad_clip_norm=None, num_workers=4,
-                   checkpoint_every=2000, eval_every=5000, log_every=20)
+                   checkpoint_every=2000, eval_every=5000, log_every=1)
 
     @classmethod
     def compact(cls) -> TrainConfig:
