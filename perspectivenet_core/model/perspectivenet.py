@@ -84,7 +84,11 @@ class PerspectiveNet(nn.Module):
         self.register_buffer("class_mean_sizes", class_mean_sizes.to(torch.float32).clone())
 
     def set_consistency_losses(self, enabled: bool) -> None:
-        """Switch L_p (L_d1, L_d2, L_grav) and L_proj on or off (the engine: on after the 2nd LR decay)."""
+        """Switch L_p (L_d1, L_d2, L_grav) and L_proj on or off (the engine: on after the 2nd LR decay).
+
+        Not stored in the state dict. Enable them once L_pp has trained: on a freshly initialised
+        branch they slow L_pp down (a one-image overfit: L_pp 0.026 vs 0.006 after 60 steps).
+        """
         self.roi_heads.consistency_enabled = bool(enabled)
 
     def forward(self, images: list[Tensor], targets: list[dict[str, Tensor]] | None = None,
