@@ -13,6 +13,10 @@ plain Faster R-CNN part on the same features and proposals (``extra_branches_ove
 Usage::
 
     python bench/bench_model.py [--presets paper compact] [--n 5] [--train-n 2] [--threads 2] [--out f.json]
+                                [--shipped] [--checkpoint PATH]
+
+``--shipped`` adds the shipped model (its config and weights read from the checkpoint file),
+timed the same way against a FasterRCNN built from that config.
 
 Prints a JSON of the figures (seconds) and the ratios PerspectiveNet / FasterRCNN: wall-clock
 medians (``*_s``) and process CPU-time medians (``*_cpu_s``, all threads summed). On a shared
@@ -97,10 +101,18 @@ def _head_cost(pnet, image, cams, n: int) -> tuple[float, float]:
     return statistics.median(full[1:]), statistics.median(plain[1:])
 
 
-def bench_preset(name: str, n: int, train_n: int) -> dict[str, float]:
-    cfg = getattr(ModelConfig, name)()
+def bench_preset(name: str, n: int, train_n: int, checkpoint: Path | None = None) -> dict[str, float]:
+    """One preset's figures; with ``checkpoint``, its model (weights and config, from the file) instead."""
     torch.manual_seed(0)
-    pnet, frcnn = build_model(cfg), faster_rcnn(cfg)
+    if checkpoint is not None:
+        from perspectivenet_core.engine.checkpoint import load_model
+
+        pnet, meta = load_model(checkpoint)
+        cfg = meta.model_config()
+    else:
+        cfg = getattr(ModelConfig, name)()
+        pnet = build_model(cfg)
+    frcnn = faster_rcnn(cfg)
     pnet.roi_heads.score_thresh = 0.0
     image = [torch.rand(3, HEIGHT, WIDTH)]
     cams = [{"K": K, "pitch": torch.tensor(0.15), "roll": torch.tensor(0.02)}]
@@ -161,10 +173,22 @@ def main() -> None:
     parser.add_argument("--train-n", type=int, default=2, help="training steps per model (median)")
     parser.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
     parser.add_argument("--out", type=Path, default=None, help="also write the JSON here")
+    parser.add_argument("--shipped", action="store_true",
+                        help="also the shipped model (perspectivenet_core/models/default.safetensors: its own config "
+                             "and weights), as preset 'shipped'")
+    parser.add_argument("--checkpoint", type=Path, default=None, help="also this checkpoint, as preset 'checkpoint'")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    report = {"input": [WIDTH, HEIGHT], "threads": args.threads, "torch": torch.__version__,
-              "presets": {name: bench_preset(name, args.n, args.train_n) for name in args.presets}}
+    presets = {name: bench_preset(name, args.n, args.train_n) for name in args.presets}
+    if args.shipped:
+        from perspectivenet_core.predictor import default_checkpoint_path
+
+        presets["shipped"] = bench_preset("shipped", args.n, args.train_n, default_checkpoint_path())
+        presets["shipped"]["checkpoint"] = str(default_checkpoint_path())
+    if args.checkpoint is not None:
+        presets["checkpoint"] = bench_preset("checkpoint", args.n, args.train_n, args.checkpoint)
+        presets["checkpoint"]["checkpoint"] = str(args.checkpoint)
+    report = {"input": [WIDTH, HEIGHT], "threads": args.threads, "torch": torch.__version__, "presets": presets}
     text = json.dumps(report, indent=2)
     print(text)
     if args.out is not None:
