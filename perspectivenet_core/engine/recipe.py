@@ -19,7 +19,7 @@ Steps (each prints the command it runs; every step may be rerun):
 
 ``CACHE`` is ``--cache``, else ``$PN_CACHE``, else ``~/.cache/perspectivenet``. ``--tiny``
 runs the same steps at toy scale (a few scenes at 128×96, the ``tiny`` preset, 2
-iterations) for tests; use it with a temporary ``--cache`` and ``--model-out`` /
+iterations; no model size limit) for tests; use it with a temporary ``--cache`` and ``--model-out`` /
 ``--results-out`` outside the checkout. The sample-bag figures quoted in the README
 (``docs/results/sample_bag.json``) come from ``make results`` (perspectivenet_ros.demo).
 """
@@ -83,10 +83,11 @@ class Recipe:
     def __init__(self, cache: Path, *, config: Path | str = DEFAULT_CONFIG, device: str = "auto",
                  threads: int | None = None, workers: int | None = None, iters: int | None = None,
                  splits: tuple[Split, ...] = SPLITS, model_out: Path = DEFAULT_MODEL_OUT,
-                 results_out: Path = DEFAULT_RESULTS_OUT, dry_run: bool = False) -> None:
+                 results_out: Path = DEFAULT_RESULTS_OUT, max_model_mb: float | None = MAX_MODEL_MB,
+                 dry_run: bool = False) -> None:
         self.cache, self.config, self.device, self.threads = Path(cache), config, device, threads
         self.workers, self.iters, self.splits, self.dry_run = workers, iters, splits, dry_run
-        self.model_out, self.results_out = Path(model_out), Path(results_out)
+        self.model_out, self.results_out, self.max_model_mb = Path(model_out), Path(results_out), max_model_mb
         self.run_dir = self.cache / "runs" / RUN_NAME
 
     def split_json(self, name: str) -> Path:
@@ -157,8 +158,8 @@ class Recipe:
             if not model.is_file():
                 raise FileNotFoundError(f"{model}: no final model to publish")
             size_mb = model.stat().st_size / 2**20
-            if size_mb > MAX_MODEL_MB:
-                raise ValueError(f"{model}: {size_mb:.1f} MB exceeds the shipped-model limit of {MAX_MODEL_MB} MB")
+            if self.max_model_mb is not None and size_mb > self.max_model_mb:
+                raise ValueError(f"{model}: {size_mb:.1f} MB exceeds the shipped-model limit of {self.max_model_mb} MB")
         for src, dst in copies:
             if not self.dry_run and not src.is_file():
                 self._say(f"publish: {src} missing; skipped")
@@ -208,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.tiny:
         recipe = Recipe(cache, config=args.config or "tiny", device=args.device, threads=args.threads or 1,
                         workers=args.workers or 1, iters=2, splits=TINY_SPLITS, model_out=args.model_out,
-                        results_out=args.results_out, dry_run=args.dry_run)
+                        results_out=args.results_out, max_model_mb=None, dry_run=args.dry_run)
     else:
         recipe = Recipe(cache, config=args.config or DEFAULT_CONFIG, device=args.device, threads=args.threads,
                         workers=args.workers, model_out=args.model_out, results_out=args.results_out,

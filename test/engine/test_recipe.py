@@ -1,0 +1,111 @@
+"""The default model's recipe (make train-default): split layout, dry run, skipping, resumable steps.
+
+The dry-run tests run in a second. The whole recipe at toy scale (``--tiny``: real
+SynthRooms generation, 2 training iterations, both evaluations, publication) takes about a
+minute on a loaded 2-core machine, so it runs only with ``PN_RECIPE_TINY=1``:
+
+    PN_RECIPE_TINY=1 .venv/bin/python -m pytest test/engine/test_recipe.py -q
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from perspectivenet_core.engine import recipe
+from perspectivenet_core.engine.recipe import EVALS, SPLITS, Recipe, main
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_splits_are_the_agreed_folders_seeds_and_sizes():
+    assert [(s.name, s.seed, s.num, s.size) for s in SPLITS] == [
+        ("train", 0, 2000, (640, 480)), ("val", 1_000_000, 200, (640, 480)),
+        ("test", 2_000_000, 200, (640, 480)), ("test_730x530", 2_100_000, 100, (730, 530))]
+    ranges = [range(s.seed, s.seed + s.num) for s in SPLITS]
+    assert all(set(a).isdisjoint(b) for i, a in enumerate(ranges) for b in ranges[i + 1:])
+    assert [split for split, _ in EVALS] == ["test", "test_730x530"]
+
+
+def test_committed_config_loads_and_is_the_default(tmp_path):
+    from perspectivenet_core.engine.config import load_train_config
+
+    assert recipe.DEFAULT_CONFIG == REPO / "config" / "train_default.yaml"
+    cfg = load_train_config(recipe.DEFAULT_CONFIG)
+    assert cfg.max_iters > 0 and cfg.model.num_classes == 30
+
+
+def test_cache_default_follows_pn_cache(monkeypatch, tmp_path):
+    monkeypatch.setenv("PN_CACHE", str(tmp_path))
+    assert recipe.default_cache() == tmp_path
+    monkeypatch.delenv("PN_CACHE")
+    assert recipe.default_cache() == Path.home() / ".cache" / "perspectivenet"
+
+
+def test_dry_run_prints_every_command_and_writes_nothing(tmp_path, capsys):
+    model_out, results_out = tmp_path / "pub" / "default.safetensors", tmp_path / "pub" / "results"
+    assert main(["--cache", str(tmp_path / "cache"), "--dry-run", "--device", "cpu", "--model-out", str(model_out),
+                 "--results-out", str(results_out)]) == 0
+    out = capsys.readouterr().out
+    assert not (tmp_path / "cache").exists() and not (tmp_path / "pub").exists()
+    for split in SPLITS:
+        assert f"--seed {split.seed}" in out and "--size {}x{}".format(*split.size) in out
+        assert str(tmp_path / "cache" / "synthrooms" / f".{split.name}.tmp") in out
+    run = tmp_path / "cache" / "runs" / "default"
+    assert f"--config {recipe.DEFAULT_CONFIG}" in out and f"--out {run} --device cpu" in out
+    for _, folder in EVALS:
+        assert f"--checkpoint {run / 'model.safetensors'} --out {run / folder}" in out
+    assert f"{run / 'model.safetensors'} -> {model_out}" in out
+    assert f"-> {results_out / 'test' / 'report.json'}" in out and "predictions.json" not in out
+
+
+def test_existing_splits_are_kept_and_a_finished_run_is_not_retrained(tmp_path, capsys):
+    cache = tmp_path / "cache"
+    for split in SPLITS:
+        (cache / "synthrooms" / split.name).mkdir(parents=True)
+        (cache / "synthrooms" / split.name / "synthrooms.json").write_text("{}")
+    (cache / "runs" / "default").mkdir(parents=True)
+    (cache / "runs" / "default" / "model.safetensors").write_bytes(b"")
+    Recipe(cache, dry_run=True).run(("data", "train"))
+    out = capsys.readouterr().out
+    assert out.count("exists; kept") == len(SPLITS) and "synth.cli" not in out
+    assert "the run is finished" in out and "engine.cli" not in out
+
+
+def test_a_split_folder_without_its_json_is_refused(tmp_path):
+    (tmp_path / "synthrooms" / "test").mkdir(parents=True)
+    rec = Recipe(tmp_path, splits=tuple(s for s in SPLITS if s.name == "test"))
+    with pytest.raises(RuntimeError, match="exists without synthrooms.json"):
+        rec.data()
+
+
+def test_bad_step_and_missing_model_are_one_line_errors(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["--steps", "data,fly"])
+    assert "unknown step" in capsys.readouterr().err
+    assert main(["--cache", str(tmp_path), "--steps", "eval"]) == 2
+    assert "no final model yet" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("PN_RECIPE_TINY") != "1", reason="about a minute: set PN_RECIPE_TINY=1")
+def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
+    cache, pub = tmp_path / "cache", tmp_path / "pub"
+    argv = ["--tiny", "--cache", str(cache), "--device", "cpu", "--model-out", str(pub / "default.safetensors"),
+            "--results-out", str(pub / "results")]
+    assert main(argv) == 0
+    for split in SPLITS:
+        data = json.loads((cache / "synthrooms" / split.name / "synthrooms.json").read_text())
+        assert data["images"][0]["id"] == split.seed
+        assert not (cache / "synthrooms" / f".{split.name}.tmp").exists()
+    assert json.loads((cache / "synthrooms" / "test_730x530" / "synthrooms.json").read_text())["images"][0]["width"] == 146
+    from perspectivenet_core.engine.checkpoint import load_checkpoint
+
+    load_checkpoint(pub / "default.safetensors")
+    for split, _ in EVALS:
+        assert "main" in json.loads((pub / "results" / split / "report.json").read_text())
+    capsys.readouterr()
+    assert main(argv) == 0  # rerun: data kept, training already at its end
+    assert capsys.readouterr().out.count("exists; kept") == len(SPLITS)
