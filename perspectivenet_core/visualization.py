@@ -131,6 +131,8 @@ def _colors(colors: Sequence[Sequence[int]] | np.ndarray | None, n: int) -> list
     if colors is None:
         return [tuple(int(255 * c) for c in class_color(k)[:3]) for k in range(n)]
     c = np.asarray(colors)
+    if n == 0 and c.size == 0:  # no detections: an empty list has shape (0,), not (0, 3)
+        return []
     if c.shape != (n, 3) or (c < 0).any() or (c > 255).any():
         raise ValueError(f"Expected colors to be N = {n} RGB triples in 0..255; got shape {c.shape}")
     return [tuple(int(v) for v in row) for row in c]

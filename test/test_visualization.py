@@ -63,6 +63,9 @@ def test_empty_inputs_give_a_copy():
     image = np.full((H, W, 3), 7, np.uint8)
     out = draw_detections(image, boxes2d=np.zeros((0, 4)), points=np.zeros((0, 9, 2)), labels=[])
     assert (out == image).all() and out is not image
+    # the node's overlay of a frame without detections passes an empty colour list too
+    out = draw_detections(image, boxes2d=np.zeros((0, 4)), points=np.zeros((0, 9, 2)), labels=[], colors=[])
+    assert (out == image).all()
 
 
 def test_scale_grows_with_the_image():
