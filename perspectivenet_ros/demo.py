@@ -76,13 +76,15 @@ def extract_overlays(bag: Path, out_dir: Path, count: int) -> list[Path]:
 
     from perspectivenet_core.data.bag import image_from_msg
 
-    stamps = [t for _, _, t, _ in iter_messages(bag, [OVERLAY_TOPIC], deserialize=False)]
+    # (rosbags reads every topic when none matches: filter by topic here too)
+    stamps = [t for topic, _, t, _ in iter_messages(bag, [OVERLAY_TOPIC], deserialize=False) if topic == OVERLAY_TOPIC]
     if not stamps or count <= 0:
         return []
     picks = {int(i) for i in np.unique(np.linspace(0, len(stamps) - 1, min(count, len(stamps))).round())}
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for i, (_, _, _, msg) in enumerate(iter_messages(bag, [OVERLAY_TOPIC])):
+    overlays = (msg for topic, _, _, msg in iter_messages(bag, [OVERLAY_TOPIC]) if topic == OVERLAY_TOPIC)
+    for i, msg in enumerate(overlays):
         if i in picks:
             path = out_dir / f"overlay_{i:03d}.png"
             if not cv2.imwrite(str(path), cv2.cvtColor(image_from_msg(msg), cv2.COLOR_RGB2BGR)):

@@ -13,9 +13,13 @@ Steps (each prints the command it runs; every step may be rerun):
    run is left as it is).
 3. ``eval``: ``perspectivenet-eval --checkpoint runs/default/model.safetensors`` on the
    ``test`` and ``test_730x530`` splits into ``runs/default/eval_test*/``.
-4. ``publish``: copies the model to ``perspectivenet_core/models/default.safetensors``
-   (refused above :data:`MAX_MODEL_MB`), and ``curves.png`` plus the two evaluations'
-   reports and plots (small files; no predictions) into ``docs/results/``.
+4. ``publish``: exports the model to ``perspectivenet_core/models/default.safetensors``
+   with its weights in float16 (:func:`export_shipped`: half the size, loaded back into the
+   float32 model; refused above :data:`MAX_MODEL_MB`), and copies ``curves.png`` plus the two
+   evaluations' reports and plots (small files; no predictions) into ``docs/results/``.
+
+``--ship PATH`` only exports the checkpoint PATH as the shipped model (e.g. a run's
+``last.safetensors``), nothing else.
 
 ``CACHE`` is ``--cache``, else ``$PN_CACHE``, else ``~/.cache/perspectivenet``. ``--tiny``
 runs the same steps at toy scale (a few scenes at 128×96, the ``tiny`` preset, 2
@@ -26,6 +30,7 @@ iterations; no model size limit) for tests; use it with a temporary ``--cache`` 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
 import shutil
@@ -69,6 +74,34 @@ SPLITS = (
 EVALS = (("test", "eval_test"), ("test_730x530", "eval_test_730x530"))
 TINY_SPLITS = tuple(Split(s.name, s.seed, n, size) for s, n, size in zip(
     SPLITS, (4, 2, 2, 2), ((128, 96), (128, 96), (128, 96), (146, 106))))
+
+
+def export_shipped(src: Path, dst: Path, *, max_mb: float | None = MAX_MODEL_MB) -> Path:
+    """Write checkpoint ``src`` as the shipped model ``dst``: float32 parameters stored as float16.
+
+    Buffers (e.g. the class mean sizes) stay as they are; the metadata is kept, its
+    provenance gains ``shipped_export``. Loading casts the weights back into the float32
+    model (``load_state_dict`` copies), so predictions change only by float16 rounding.
+    Raises:
+        CheckpointError: ``src`` is not a usable checkpoint. ValueError: the result exceeds ``max_mb``.
+    """
+    import torch
+
+    from .checkpoint import atomic_save, load_checkpoint, load_model, read_header
+
+    model, _ = load_model(src)  # validates the file against its config
+    params = {name for name, _ in model.named_parameters()}
+    state, _ = load_checkpoint(src)
+    state = {k: (v.half() if k in params and v.dtype == torch.float32 else v).contiguous() for k, v in state.items()}
+    metadata = dict(read_header(src)["__metadata__"])
+    provenance = json.loads(metadata.get("provenance", "{}"))
+    provenance["shipped_export"] = {"from": str(src), "parameters_dtype": "float16"}
+    metadata["provenance"] = json.dumps(provenance, sort_keys=True, default=str)
+    size_mb = sum(v.numel() * v.element_size() for v in state.values()) / 2**20
+    if max_mb is not None and size_mb > max_mb:
+        raise ValueError(f"{src}: {size_mb:.1f} MB of weights even in float16 exceeds the shipped-model limit "
+                         f"of {max_mb} MB")
+    return atomic_save(state, metadata, dst)
 
 
 def default_cache() -> Path:
@@ -149,17 +182,17 @@ class Recipe:
                        "--method", f"PerspectiveNet default ({split})"])
 
     def publish(self) -> None:
-        """Copy the model into the package and the small result files into docs/results/."""
+        """Export the model into the package and copy the small result files into docs/results/."""
         model = self.run_dir / "model.safetensors"
-        copies = [(model, self.model_out), (self.run_dir / "curves.png", self.results_out / "curves.png")]
+        copies = [(self.run_dir / "curves.png", self.results_out / "curves.png")]
         copies += [(self.run_dir / folder / name, self.results_out / split / name)
                    for split, folder in EVALS for name in EVAL_FILES]
+        self._say(f"publish: {model} -> {self.model_out} (float16 weights)")
         if not self.dry_run:
             if not model.is_file():
                 raise FileNotFoundError(f"{model}: no final model to publish")
-            size_mb = model.stat().st_size / 2**20
-            if self.max_model_mb is not None and size_mb > self.max_model_mb:
-                raise ValueError(f"{model}: {size_mb:.1f} MB exceeds the shipped-model limit of {self.max_model_mb} MB")
+            export_shipped(model, self.model_out, max_mb=self.max_model_mb)
+            self._say(f"publish: {self.model_out} is {self.model_out.stat().st_size / 2**20:.1f} MB")
         for src, dst in copies:
             if not self.dry_run and not src.is_file():
                 self._say(f"publish: {src} missing; skipped")
@@ -198,6 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="SynthRooms processes (default: all cores)")
     p.add_argument("--model-out", type=Path, default=DEFAULT_MODEL_OUT, help="where publish copies the model")
     p.add_argument("--results-out", type=Path, default=DEFAULT_RESULTS_OUT, help="where publish copies reports")
+    p.add_argument("--ship", type=Path, default=None, metavar="CHECKPOINT",
+                   help="only export CHECKPOINT as the shipped model (--model-out), float16 weights")
     p.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     p.add_argument("--tiny", action="store_true", help="toy scale for tests: tiny splits, tiny preset, 2 iterations")
     return p
@@ -205,6 +240,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.ship is not None:
+        from .checkpoint import CheckpointError
+
+        try:
+            out = export_shipped(args.ship, args.model_out)
+        except (CheckpointError, ValueError) as error:
+            print(f"recipe: error: {error}", file=sys.stderr)
+            return 2
+        print(f"[recipe] shipped {args.ship} as {out} ({out.stat().st_size / 2**20:.1f} MB, float16 weights)")
+        return 0
     cache = args.cache or default_cache()
     if args.tiny:
         recipe = Recipe(cache, config=args.config or "tiny", device=args.device, threads=args.threads or 1,
