@@ -109,3 +109,32 @@ def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
     capsys.readouterr()
     assert main(argv) == 0  # rerun: data kept, training already at its end
     assert capsys.readouterr().out.count("exists; kept") == len(SPLITS)
+
+
+def test_shipped_export_halves_the_parameters_and_loads_back(tmp_path, capsys):
+    import torch
+
+    from perspectivenet_core.categories import CLASSES
+    from perspectivenet_core.engine.checkpoint import load_checkpoint, load_model, save_checkpoint
+    from perspectivenet_core.model.config import ModelConfig
+    from perspectivenet_core.model.perspectivenet import build_model
+
+    torch.manual_seed(0)
+    cfg = ModelConfig.tiny()
+    model = build_model(cfg)
+    src = save_checkpoint(tmp_path / "run.safetensors", model, config=cfg, class_names=CLASSES,
+                          provenance={"iterations": 7})
+    dst = tmp_path / "models" / "default.safetensors"
+    assert main(["--ship", str(src), "--model-out", str(dst)]) == 0
+    assert "float16" in capsys.readouterr().out
+    assert dst.stat().st_size < 0.55 * src.stat().st_size
+    state, meta = load_checkpoint(dst)
+    assert meta.provenance["iterations"] == 7 and meta.provenance["shipped_export"]["parameters_dtype"] == "float16"
+    loaded, _ = load_model(dst)
+    params = dict(model.named_parameters())
+    for name, value in loaded.state_dict().items():
+        assert value.dtype == model.state_dict()[name].dtype  # the model stays float32
+        expected = params[name].detach().half().float() if name in params else model.state_dict()[name]
+        assert torch.equal(value, expected), name
+    assert main(["--ship", str(tmp_path / "missing.safetensors"), "--model-out", str(dst)]) == 2
+    assert "missing.safetensors" in capsys.readouterr().err
