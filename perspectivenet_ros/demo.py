@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from perspectivenet_core.data.bag import BagError, iter_messages
+from perspectivenet_core.predictor import default_checkpoint_path
 
 from . import replay as replay_tool
 from .recorder import EVAL_SUFFIX, BagRecorder, evaluate_bag
@@ -141,7 +142,8 @@ def run_sample(out: Path, *, bag: Path = SAMPLE_BAG, frames: int | None = None, 
     print(f"[demo] evaluating {out / 'bag'} against /ground_truth/markers", flush=True)
     report, files = evaluate_bag(out / "bag", replay_tool.MARKERS_TOPIC)
     summary = summarize(replayed, report)
-    summary.update({"input": str(bag), "model": model or "default", "score_threshold": score_threshold,
+    summary.update({"input": str(bag), "model": model or "default", "model_path": str(model or default_checkpoint_path()),
+                    "score_threshold": score_threshold,
                     "gravity": "imu", "report": str(files.get("report.json", out / "bag_eval")),
                     "overlays": [str(p) for p in extract_overlays(out / "bag", out / "overlays", overlays)]})
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
@@ -190,6 +192,17 @@ def run_real(out: Path, *, folder: Path = REAL_DIR, through: str = "node", model
     return summary
 
 
+def model_sha256(path: str | Path) -> str:
+    """SHA-256 of a checkpoint file: which model a recorded result belongs to."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
 def record_results(summary: dict, results_json: Path = RESULTS_JSON, figure: Path = README_OVERLAY) -> None:
     """Write the reference figures (``docs/results/sample_bag.json``) and the README overlay."""
     import cv2
@@ -197,7 +210,9 @@ def record_results(summary: dict, results_json: Path = RESULTS_JSON, figure: Pat
     keep = ("frames", "detections", "metric", "mAP", "mAP_all", "per_class_AP", "pp_error_px_mean",
             "pp_error_px_median", "matched_pairs", "score_threshold", "model")
     results_json.parent.mkdir(parents=True, exist_ok=True)
-    results_json.write_text(json.dumps({k: summary.get(k) for k in keep}, indent=1) + "\n")
+    record = {k: summary.get(k) for k in keep}
+    record["model_sha256"] = model_sha256(summary.get("model_path") or default_checkpoint_path())
+    results_json.write_text(json.dumps(record, indent=1) + "\n")
     if summary["overlays"]:
         image = cv2.imread(summary["overlays"][len(summary["overlays"]) // 2])
         for scale in (1.0, 0.75, 0.5):  # the README figure stays small

@@ -1,0 +1,106 @@
+"""The embedded default: the shipped model and sample bag, ``make demo``'s replay path, the results regression.
+
+``docs/results/sample_bag.json`` holds the shipped model's figures on the whole sample bag
+(written by ``make results``); the regression test recomputes them (``--through direct``,
+the Predictor the node calls, without DDS) and must land within 2 points of mAP@0.15.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from perspectivenet_core.categories import CLASSES
+from perspectivenet_core.data.bag import TOPIC_COMPRESSED, TOPIC_IMU, TOPIC_INFO, TOPIC_MARKERS, iter_messages, read_bag
+from perspectivenet_core.data.sample_bag import FRAMES, MAX_MB, SEED, bag_size_mb, write_sample_bag
+from perspectivenet_core.predictor import Predictor, default_checkpoint_path
+from perspectivenet_ros import demo
+from perspectivenet_ros.runners import MARKERS_TOPIC, OVERLAY_TOPIC
+
+from conftest import SUNRGBD_DIRS
+
+#: Largest shipped model file (MiB), as the recipe enforces.
+MAX_MODEL_MB = 25.0
+#: How far (absolute, in AP units) the recomputed mAP@0.15 may be from the recorded one.
+MAP_TOLERANCE = 0.02
+
+
+def test_shipped_model_is_small_and_loads_with_its_config():
+    path = default_checkpoint_path()
+    assert path == demo.REPO / "perspectivenet_core" / "models" / "default.safetensors" and path.is_file()
+    assert path.stat().st_size / 2**20 <= MAX_MODEL_MB
+    predictor = Predictor.from_checkpoint()  # None → the shipped file
+    assert predictor.class_names == list(CLASSES)
+    rec = next(iter(read_bag(demo.SAMPLE_BAG)))
+    dets = predictor.predict(rec.load_image(), rec.K, pitch=rec.pitch, roll=rec.roll)
+    assert dets.boxes3d.shape == (len(dets), 7) and np.isfinite(dets.boxes3d).all()
+
+
+def test_sample_bag_is_shipped_small_with_jpeg_camera_imu_and_ground_truth():
+    assert bag_size_mb(demo.SAMPLE_BAG) <= MAX_MB
+    counts: dict[str, int] = {}
+    for topic, _, _, _ in iter_messages(demo.SAMPLE_BAG, deserialize=False):
+        counts[topic] = counts.get(topic, 0) + 1
+    assert counts == {TOPIC_COMPRESSED: FRAMES, TOPIC_INFO: FRAMES, TOPIC_IMU: FRAMES, TOPIC_MARKERS: FRAMES}
+    records = list(read_bag(demo.SAMPLE_BAG))
+    assert len(records) == FRAMES and all((r.width, r.height) == (640, 480) for r in records)
+    assert sum(len(r.objects) for r in records) >= FRAMES  # every scene has annotated objects
+
+
+def test_make_sample_bag_reproduces_the_shipped_frames(tmp_path):
+    """Regenerating the first two frames gives the shipped bag's messages byte for byte."""
+    bag = write_sample_bag(tmp_path / "sample_bag", frames=2, seed=SEED)
+    fresh = [raw for _, _, _, raw in iter_messages(bag, deserialize=False)]
+    shipped = [raw for _, (_, _, _, raw) in zip(range(len(fresh)), iter_messages(demo.SAMPLE_BAG, deserialize=False))]
+    assert len(fresh) == 8 and fresh == shipped
+
+
+@pytest.mark.slow
+def test_demo_replays_through_the_node_into_one_output_folder(tmp_path, capsys):
+    out = tmp_path / "demo_output"
+    summary = demo.run_sample(out, frames=3, through="node", overlays=2)
+    demo.print_summary(summary, out)
+    assert summary["frames"] == summary["frames_answered"] == 3 and summary["through"] == "node"
+    assert (out / "bag" / "metadata.yaml").is_file()
+    topics = {t for t, _, _, _ in iter_messages(out / "bag", deserialize=False)}
+    assert {MARKERS_TOPIC, OVERLAY_TOPIC, TOPIC_COMPRESSED, TOPIC_MARKERS} <= topics
+    report = json.loads((out / "bag_eval" / "report.json").read_text())
+    assert report["replay"]["frames"] == 3 and summary["metric"] == "ap3d@0.15"
+    pngs = sorted((out / "overlays").glob("*.png"))
+    assert len(pngs) == 2 and [str(p) for p in pngs] == summary["overlays"]
+    import cv2
+
+    assert cv2.imread(str(pngs[0])).shape == (480, 640, 3)
+    assert json.loads((out / "summary.json").read_text())["detections"] == summary["detections"]
+    assert summary["node_inference_ms"] > 0
+    printed = capsys.readouterr().out
+    assert "frames 3" in printed and "mAP" in printed and "perspective-point error" in printed
+
+
+@pytest.mark.slow
+def test_shipped_model_reaches_the_recorded_sample_bag_map(tmp_path):
+    recorded = json.loads((demo.RESULTS_JSON).read_text())
+    assert recorded["model_sha256"] == demo.model_sha256(default_checkpoint_path()), \
+        f"{demo.RESULTS_JSON} was recorded for another model file: run `make results` after replacing the model"
+    summary = demo.run_sample(tmp_path / "out", through="direct", overlays=0,
+                              score_threshold=recorded["score_threshold"])
+    assert summary["frames"] == recorded["frames"] == FRAMES
+    if recorded["mAP"] is None:
+        assert summary["mAP"] is None
+    else:
+        assert summary["mAP"] == pytest.approx(recorded["mAP"], abs=MAP_TOLERANCE), \
+            f"mAP@0.15 {summary['mAP']:.4f} vs recorded {recorded['mAP']:.4f}; after a new model run `make results`"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not any((d / "1" / "img.jpg").is_file() for d in SUNRGBD_DIRS), reason="no SUN RGB-D samples")
+def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
+    folder = next(d for d in SUNRGBD_DIRS if (d / "1" / "img.jpg").is_file())
+    summary = demo.run_real(tmp_path / "real", folder=folder, model=str(tiny_checkpoint), score_threshold=0.0,
+                            pitch_deg=12.0)
+    photos = sorted(d for d in folder.iterdir() if (d / "img.jpg").is_file())
+    assert summary["frames"] == summary["frames_answered"] == len(photos)
+    assert len(list((tmp_path / "real" / "overlays").glob("*.png"))) == len(photos)
+    assert "mAP" not in summary and summary["gravity"].startswith("fixed pitch 12")
