@@ -1,6 +1,7 @@
 """Typed access to fields of a parsed JSON record, with errors naming file, record and field."""
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -12,6 +13,17 @@ _MISSING = object()
 
 class DatasetFormatError(ValueError):
     """A data set file is malformed; the message names the file, the record and the field."""
+
+
+def read_json(path: Path, error: type[ValueError] | None = None) -> Any:
+    """Parse the JSON file ``path``; a missing or malformed file raises ``error`` naming it."""
+    error = error or DatasetFormatError
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise error(f"{path}: not valid JSON ({e})") from None
 
 
 class FieldReader:

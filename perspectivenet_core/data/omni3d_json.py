@@ -41,7 +41,7 @@ import numpy as np
 
 from ..categories import CLASSES, CLASS_TO_ID
 from ..geometry import box3d_to_omni3d, perspective_points, project
-from ._json_fields import DatasetFormatError, FieldReader
+from ._json_fields import DatasetFormatError, FieldReader, read_json
 from .omni3d_categories import map_category
 from .omni3d_gravity import resolve_boxes
 from .records import ImageRecord, ObjectRecord
@@ -225,12 +225,7 @@ def read_dataset(json_path: str | Path, *, root: str | Path | None = None, load_
     """
     path = Path(json_path)
     root = Path(root) if root is not None else path.parent
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise DatasetFormatError(f"{path}: no such file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise DatasetFormatError(f"{path}: not valid JSON ({e})") from None
+    data = read_json(path)
     top = FieldReader(path, "top level", data)
     image_entries, ann_entries = top.list("images"), top.list("annotations")
     categories = {}

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..categories import CLASSES, MERGED_CLASSES, class_id
-from ..data._json_fields import DatasetFormatError, FieldReader
+from ..data._json_fields import DatasetFormatError, FieldReader, read_json
 from ..data.omni3d_categories import map_category
 from ..data.records import ImageRecord
 from ..geometry import R_cl, box3d_to_omni3d, box_points, level_to_camera, project, rot_y
@@ -283,12 +283,7 @@ def read_predictions(path: str | Path, gt_records: Sequence[ImageRecord], *, bbo
                      skipped: Counter | None = None) -> dict[int, ImagePredictions]:
     """Read and check a results JSON against the ground truth (see :func:`parse_results`)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise PredictionFormatError(f"{path}: no such file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise PredictionFormatError(f"{path}: not valid JSON ({e})") from None
+    data = read_json(path, PredictionFormatError)
     return parse_results(data, gt_records, source=str(path), bbox_format=bbox_format, categories=categories,
                          skipped=skipped)
 
