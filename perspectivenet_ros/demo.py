@@ -142,7 +142,8 @@ def run_sample(out: Path, *, bag: Path = SAMPLE_BAG, frames: int | None = None, 
     print(f"[demo] evaluating {out / 'bag'} against /ground_truth/markers", flush=True)
     report, files = evaluate_bag(out / "bag", replay_tool.MARKERS_TOPIC)
     summary = summarize(replayed, report)
-    summary.update({"input": str(bag), "model": model or "default", "model_path": str(model or default_checkpoint_path()),
+    summary.update({"input": str(bag), "model": model or "default",
+                    "model_path": str(model or default_checkpoint_path()),
                     "score_threshold": score_threshold,
                     "gravity": "imu", "report": str(files.get("report.json", out / "bag_eval")),
                     "overlays": [str(p) for p in extract_overlays(out / "bag", out / "overlays", overlays)]})
@@ -243,7 +244,8 @@ def print_summary(summary: dict, out: Path) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m perspectivenet_ros.demo", description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", type=Path, default=None, help="output folder (default demo_output, --real: demo_output/real)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default demo_output, --real: demo_output/real)")
     p.add_argument("--bag", type=Path, default=SAMPLE_BAG, help="input bag with ground truth")
     p.add_argument("--frames", type=int, default=None, help="replay only the first N frames")
     p.add_argument("--through", choices=("node", "direct"), default="node")

@@ -69,7 +69,8 @@ def write_sample_bag(out: Path = DEFAULT_OUT, *, frames: int = FRAMES, seed: int
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m perspectivenet_core.data.sample_bag", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m perspectivenet_core.data.sample_bag",
+                                description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="bag folder (replaced)")
     p.add_argument("--frames", type=int, default=FRAMES)
     p.add_argument("--seed", type=int, default=SEED)

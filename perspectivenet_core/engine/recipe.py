@@ -166,7 +166,8 @@ class Recipe:
                "--no-progress"]
         cmd += ["--threads", str(self.threads)] if self.threads else []
         cmd += ["--iters", str(self.iters)] if self.iters else []
-        self._say(f"train: {self.run_dir} ({'resuming' if (self.run_dir / 'train_state.safetensors').exists() else 'new run'})")
+        resuming = (self.run_dir / "train_state.safetensors").exists()
+        self._say(f"train: {self.run_dir} ({'resuming' if resuming else 'new run'})")
         self._run(cmd)
 
     def eval(self) -> None:
