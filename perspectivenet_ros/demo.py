@@ -49,6 +49,8 @@ README_OVERLAY = REPO / "docs" / "overlay.png"
 MAX_FIGURE_BYTES = 300 * 1024
 #: Typical downward pitch of a hand-held / tripod indoor camera, used when none is known.
 TYPICAL_PITCH_DEG = 15.0
+#: More overlays than any sample bag has frames: all of them.
+FRAMES_ALL = 10_000
 OUTPUTS = ("input_bag", "bag", "bag" + EVAL_SUFFIX, "overlays", "summary.json")
 
 
@@ -204,6 +206,15 @@ def model_sha256(path: str | Path) -> str:
     return digest.hexdigest()
 
 
+def _busiest_overlay(summary: dict) -> str:
+    """Of the overlays written, the one of the frame with the most detections (the first on ties)."""
+    bag = Path(summary["overlays"][0]).parents[1] / "bag"
+    counts = [len(msg.markers) for topic, _, _, msg in iter_messages(bag, [replay_tool.MARKERS_TOPIC])
+              if topic == replay_tool.MARKERS_TOPIC]
+    by_frame = {int(Path(p).stem.split("_")[-1]): p for p in summary["overlays"]}
+    return by_frame[max(by_frame, key=lambda i: (counts[i] if i < len(counts) else 0, -i))]
+
+
 def record_results(summary: dict, results_json: Path = RESULTS_JSON, figure: Path = README_OVERLAY) -> None:
     """Write the reference figures (``docs/results/sample_bag.json``) and the README overlay."""
     import cv2
@@ -215,7 +226,7 @@ def record_results(summary: dict, results_json: Path = RESULTS_JSON, figure: Pat
     record["model_sha256"] = model_sha256(summary.get("model_path") or default_checkpoint_path())
     results_json.write_text(json.dumps(record, indent=1) + "\n")
     if summary["overlays"]:
-        image = cv2.imread(summary["overlays"][len(summary["overlays"]) // 2])
+        image = cv2.imread(_busiest_overlay(summary))
         for scale in (1.0, 0.75, 0.5):  # the README figure stays small
             small = image if scale == 1.0 else cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
             ok, png = cv2.imencode(".png", small, [cv2.IMWRITE_PNG_COMPRESSION, 9])
@@ -275,8 +286,9 @@ def main(argv: list[str] | None = None) -> int:
             if args.record_results and (args.frames is not None or args.bag != SAMPLE_BAG):
                 raise ValueError("--record-results records the whole shipped sample bag; drop --frames/--bag")
             out = args.out or REPO / "demo_output"
+            overlays = FRAMES_ALL if args.record_results else args.overlays  # the README figure: the busiest frame
             summary = run_sample(out, bag=args.bag, frames=args.frames, through=args.through, model=args.model,
-                                 score_threshold=args.score_threshold, overlays=args.overlays)
+                                 score_threshold=args.score_threshold, overlays=overlays)
             if args.record_results:
                 record_results(summary)
     except (BagError, FileNotFoundError, ValueError) as error:  # ParameterError is a ValueError

@@ -19,8 +19,6 @@ from perspectivenet_core.predictor import Predictor, default_checkpoint_path
 from perspectivenet_ros import demo
 from perspectivenet_ros.runners import MARKERS_TOPIC, OVERLAY_TOPIC
 
-from conftest import SUNRGBD_DIRS
-
 #: Largest shipped model file (MiB), as the recipe enforces.
 MAX_MODEL_MB = 25.0
 #: How far (absolute, in AP units) the recomputed mAP@0.15 may be from the recorded one.
@@ -95,9 +93,9 @@ def test_shipped_model_reaches_the_recorded_sample_bag_map(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not any((d / "1" / "img.jpg").is_file() for d in SUNRGBD_DIRS), reason="no SUN RGB-D samples")
+@pytest.mark.skipif(not (demo.REAL_DIR / "1" / "img.jpg").is_file(), reason="no SUN RGB-D samples beside the repo")
 def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
-    folder = next(d for d in SUNRGBD_DIRS if (d / "1" / "img.jpg").is_file())
+    folder = demo.REAL_DIR
     summary = demo.run_real(tmp_path / "real", folder=folder, model=str(tiny_checkpoint), score_threshold=0.0,
                             pitch_deg=12.0)
     photos = sorted(d for d in folder.iterdir() if (d / "img.jpg").is_file())
