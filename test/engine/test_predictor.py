@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 import torch
 
+import perspectivenet_core.predictor as predictor_module
+
 from perspectivenet_core.categories import CLASSES
 from perspectivenet_core.engine.checkpoint import load_model, make_provenance, save_checkpoint
 from perspectivenet_core.geometry import box_corners, level_to_camera, scale_intrinsics, scale_points
@@ -152,11 +154,13 @@ def test_options(checkpoint):
     assert Predictor.from_checkpoint(checkpoint[0], device="auto").device.type in ("cpu", "cuda")
 
 
-def test_missing_default_checkpoint_is_explained():
+def test_missing_default_checkpoint_is_explained(monkeypatch):
     path = default_checkpoint_path()
     assert path.name == "default.safetensors" and path.parent.name == "models"
-    if path.exists():
-        pytest.skip("a default model is installed")
+    # The shipped file exists in this checkout; point the default at a missing one instead.
+    monkeypatch.setattr(predictor_module, "DEFAULT_CHECKPOINT", "models/missing.safetensors")
+    missing = default_checkpoint_path()
+    assert not missing.exists()
     with pytest.raises(FileNotFoundError, match="perspectivenet-train") as info:
         Predictor.from_checkpoint()
-    assert str(path) in str(info.value)
+    assert str(missing) in str(info.value)

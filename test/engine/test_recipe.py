@@ -9,7 +9,6 @@ minute on a loaded 2-core machine, so it runs only with ``PN_RECIPE_TINY=1``:
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pytest
@@ -90,7 +89,6 @@ def test_bad_step_and_missing_model_are_one_line_errors(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("PN_RECIPE_TINY") != "1", reason="about a minute: set PN_RECIPE_TINY=1")
 def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
     cache, pub = tmp_path / "cache", tmp_path / "pub"
     argv = ["--tiny", "--cache", str(cache), "--device", "cpu", "--model-out", str(pub / "default.safetensors"),
