@@ -143,6 +143,23 @@ def _vertical_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         np.maximum(a[..., 1] - a[..., 4] / 2, b[..., 1] - b[..., 4] / 2)
 
 
+def _iou3d_of_pairs(a: np.ndarray, b: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """IoU of checked box pairs ``(a[i], b[i])`` whose vertical overlap is ``height[i]``: np.ndarray[P]."""
+    out = np.zeros(len(a))
+    for s in range(0, len(a), CHUNK):
+        i = slice(s, s + CHUNK)
+        inter = footprint_intersection(a[i], b[i]) * height[i]
+        union = a[i, 3:6].prod(1) + b[i, 3:6].prod(1) - inter
+        out[i] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    return out
+
+
+def _may_overlap(a: np.ndarray, b: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """Whether broadcast boxes can meet: vertical overlap and meeting circumscribed footprint circles."""
+    r = np.hypot(a[..., 3], a[..., 5]) / 2 + np.hypot(b[..., 3], b[..., 5]) / 2
+    return (height > 0) & ((a[..., 0] - b[..., 0]) ** 2 + (a[..., 2] - b[..., 2]) ** 2 < r ** 2)
+
+
 def iou3d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
     """3D IoU of the pairs ``(boxes_a[i], boxes_b[i])``.
 
@@ -156,16 +173,8 @@ def iou3d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
         raise ValueError(f"iou3d_paired needs boxes of one shape; got {a.shape} and {b.shape}")
     out = np.zeros(len(a))
     height = _vertical_overlap(a, b)
-    r = (np.hypot(a[:, 3], a[:, 5]) + np.hypot(b[:, 3], b[:, 5])) / 2
-    # Footprints can only meet if their circumscribed circles do.
-    (cand,) = np.nonzero((height > 0) & ((a[:, 0] - b[:, 0]) ** 2 + (a[:, 2] - b[:, 2]) ** 2 < r ** 2))
-    if len(cand) == 0:
-        return out
-    for s in range(0, len(cand), CHUNK):
-        i = cand[s:s + CHUNK]
-        inter = footprint_intersection(a[i], b[i]) * height[i]
-        union = a[i, 3:6].prod(1) + b[i, 3:6].prod(1) - inter
-        out[i] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    (cand,) = np.nonzero(_may_overlap(a, b, height))
+    out[cand] = _iou3d_of_pairs(a[cand], b[cand], height[cand])
     return np.clip(out, 0.0, 1.0)
 
 
@@ -187,18 +196,20 @@ def iou3d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
     if len(a) == 0 or len(b) == 0:
         return out
     height = _vertical_overlap(a[:, None], b[None])
-    ra, rb = np.hypot(a[:, 3], a[:, 5]) / 2, np.hypot(b[:, 3], b[:, 5]) / 2
-    dist2 = (a[:, None, 0] - b[None, :, 0]) ** 2 + (a[:, None, 2] - b[None, :, 2]) ** 2
-    ii, jj = np.nonzero((height > 0) & (dist2 < (ra[:, None] + rb[None]) ** 2))
-    if len(ii) == 0:
-        return out
-    vol_a, vol_b = a[:, 3:6].prod(1), b[:, 3:6].prod(1)
-    for s in range(0, len(ii), CHUNK):
-        i, j = ii[s:s + CHUNK], jj[s:s + CHUNK]
-        inter = footprint_intersection(a[i], b[j]) * height[i, j]
-        union = vol_a[i] + vol_b[j] - inter
-        out[i, j] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    ii, jj = np.nonzero(_may_overlap(a[:, None], b[None], height))
+    out[ii, jj] = _iou3d_of_pairs(a[ii], b[jj], height[ii, jj])
     return np.clip(out, 0.0, 1.0)
+
+
+def _iou2d(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of broadcast (..., 4) arrays of (x1, y1, x2, y2) boxes; empty boxes have IoU 0."""
+    area_a = np.clip(a[..., 2] - a[..., 0], 0, None) * np.clip(a[..., 3] - a[..., 1], 0, None)
+    area_b = np.clip(b[..., 2] - b[..., 0], 0, None) * np.clip(b[..., 3] - b[..., 1], 0, None)
+    w = np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0])
+    h = np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1])
+    inter = np.clip(w, 0, None) * np.clip(h, 0, None)
+    union = area_a + area_b - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
 
 
 def iou2d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
@@ -206,13 +217,7 @@ def iou2d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
     a, b = np.asarray(boxes_a, dtype=np.float64), np.asarray(boxes_b, dtype=np.float64)
     if a.shape != b.shape or a.ndim != 2 or a.shape[1] != 4:
         raise ValueError(f"iou2d_paired needs two (P, 4) arrays; got {a.shape} and {b.shape}")
-    area_a = np.clip(a[:, 2] - a[:, 0], 0, None) * np.clip(a[:, 3] - a[:, 1], 0, None)
-    area_b = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
-    w = np.minimum(a[:, 2], b[:, 2]) - np.maximum(a[:, 0], b[:, 0])
-    h = np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1])
-    inter = np.clip(w, 0, None) * np.clip(h, 0, None)
-    union = area_a + area_b - inter
-    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    return _iou2d(a, b)
 
 
 def iou2d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
@@ -231,10 +236,4 @@ def iou2d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
     for x, name in ((a, "boxes_a"), (b, "boxes_b")):
         if x.ndim != 2 or x.shape[1] != 4:
             raise ValueError(f"Expected {name} to have shape (N, 4); got {x.shape}")
-    area_a = np.clip(a[:, 2] - a[:, 0], 0, None) * np.clip(a[:, 3] - a[:, 1], 0, None)
-    area_b = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
-    w = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
-    h = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
-    inter = np.clip(w, 0, None) * np.clip(h, 0, None)
-    union = area_a[:, None] + area_b[None] - inter
-    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    return _iou2d(a[:, None], b[None])
