@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...geometry import box_corners, rot_y
 from .camera import Camera
 from .parts import ObjectModel
 
@@ -74,14 +75,11 @@ class Placed:
 
     def to_level(self, q: np.ndarray) -> np.ndarray:
         """Points (..., 3) in the object frame → L."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-        return self.centre + q @ R.T
+        return self.centre + q @ rot_y(np.array(self.yaw)).T
 
     def corners(self) -> np.ndarray:
-        """(8, 3) hull corners in L (any order)."""
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
-        return self.to_level(signs * self.model.extents / 2)
+        """(8, 3) hull corners in L, in :func:`~perspectivenet_core.geometry.box_corners` order."""
+        return box_corners(self.box3d())
 
 
 def boxes_intersect(a: Placed, b: Placed, gap: float = GAP) -> bool:
