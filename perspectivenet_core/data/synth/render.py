@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...geometry import box_corners
 from .camera import Camera
 from .placement import Placed, Room
 
@@ -68,13 +69,8 @@ class Raycast:
 
 
 def _part_corners(t: PartTable) -> np.ndarray:
-    """(P, 8, 3) corners of each part in L."""
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
-    local = signs[None] * t.half[:, None, :]
-    c, s = np.cos(t.yaw)[:, None], np.sin(t.yaw)[:, None]
-    x = c * local[..., 0] + s * local[..., 2]
-    z = -s * local[..., 0] + c * local[..., 2]
-    return t.centre[:, None, :] + np.stack([x, local[..., 1], z], -1)
+    """(P, 8, 3) corners of each part in L, in :func:`~perspectivenet_core.geometry.box_corners` order."""
+    return box_corners(np.concatenate([t.centre, 2 * t.half, t.yaw[:, None]], 1))
 
 
 def screen_rects(t: PartTable, cam: Camera) -> np.ndarray:
