@@ -1,5 +1,4 @@
 """Projection, back-projection, extended-RoI normalisation and image resizing."""
-import math
 
 import numpy as np
 import pytest
