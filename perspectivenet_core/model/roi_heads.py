@@ -87,12 +87,12 @@ class PerspectiveRoIHeads(RoIHeads):
             N, 1, 2), "boxes3d" (N, 7) in L.
         """
         boxes = torch.cat(rois) if rois else pooled.new_zeros((0, 4))
+        idx = torch.arange(len(classes), device=classes.device)  # (RoI, class) picks the class-specific outputs
         out: dict[str, Tensor] = {}
         f_pp = None
         if self.pp_predictor is not None:
             f_pp = self.pp_head(pooled)
-            all_points = self.pp_predictor(f_pp)  # (N, C, 9, 2)
-            out["points"] = all_points[torch.arange(len(classes), device=classes.device), classes]
+            out["points"] = self.pp_predictor(f_pp)[idx, classes]  # (N, C, 9, 2) → (N, 9, 2)
         elif self.heatmap_branch is not None:
             ext = [_extend(r) for r in rois]
             logits, points, f_pp = self.heatmap_branch(self.heatmap_roi_pool(features, ext, image_shapes))
@@ -100,7 +100,6 @@ class PerspectiveRoIHeads(RoIHeads):
         fused, gate = self.fusion(self.box3d_head(pooled), f_pp)
         if gate is not None:
             out["gate"] = gate
-        idx = torch.arange(len(classes), device=classes.device)
         out.update({k: v[idx, classes] for k, v in self.box3d_predictor(fused).items()})
         if "points" in out:
             out["points_px"] = denormalize_points(out["points"], boxes)
