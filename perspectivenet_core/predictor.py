@@ -75,7 +75,6 @@ class Predictor:
         self.meta = meta
         self.config = meta.model_config()
         self.class_names: list[str] = list(meta.class_names)
-        self._base_min_size, self._base_max_size = self.config.min_size, self.config.max_size
 
     @classmethod
     def from_checkpoint(cls, path: str | Path | None = None, device: str | torch.device = "cpu", *,
@@ -146,11 +145,12 @@ class Predictor:
     @input_short_side.setter
     def input_short_side(self, value: int | None) -> None:
         """Short side the model resizes inputs to (None: the trained size); the long-side cap scales along."""
-        value = self._base_min_size if value is None else value
+        base_min, base_max = self.config.min_size, self.config.max_size
+        value = base_min if value is None else value
         if int(value) != value or value < 16:
             raise ValueError(f"input_short_side must be an integer >= 16 (or None); got {value}")
         self.model.transform.min_size = (int(value),)
-        self.model.transform.max_size = int(round(value * self._base_max_size / self._base_min_size))
+        self.model.transform.max_size = int(round(value * base_max / base_min))
 
     # ------------------------------------------------------------ prediction
     def predict(self, image_rgb: np.ndarray, K: np.ndarray, pitch: float | None = None,
