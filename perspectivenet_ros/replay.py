@@ -31,8 +31,8 @@ from perspectivenet_core.data.bag import TYPE_COMPRESSED, TYPE_IMAGE, TYPE_IMU, 
 
 from .params import DetectorParams, ParameterError, check
 from .recorder import BagRecorder, evaluate_bag
+from .runners import MARKERS_TOPIC, DirectRunner, NodeRunner
 
-MARKERS_TOPIC = "/perspectivenet/markers"
 EXIT_ERROR, EXIT_INTERRUPTED = 2, 130
 
 
@@ -116,8 +116,6 @@ class Progress:
 
 def replay(path: Path, out: Path, args: argparse.Namespace, predictor=None) -> dict:
     """Run the replay; returns the summary. KeyboardInterrupt propagates after the bag is closed."""
-    from .runners import DirectRunner, NodeRunner
-
     topics = inspect_bag(path)
     params = detector_params(args, topics)
     if predictor is None:
