@@ -153,29 +153,21 @@ def declare(node) -> DetectorParams:
 
 def read(node) -> DetectorParams:
     """The node's current values as :class:`DetectorParams`, each checked by :func:`check`."""
-    values = {}
-    for name in SPECS:
-        value = node.get_parameter_or(name, Parameter(name, value=None)).value
-        if name == "class_filter":
-            value = list(value or [])
-        reason = check(name, value)
-        if reason is not None:
-            raise ParameterError(reason)
-        values[name] = value
-    return DetectorParams(**values)
+    return DetectorParams(**{name: _checked(name, node.get_parameter_or(name, Parameter(name, value=None)).value)
+                             for name in SPECS})
 
 
 def updated(current: DetectorParams, parameters: list[Parameter]) -> DetectorParams:
     """``current`` with ``parameters`` applied; ParameterError naming the first invalid one."""
-    changes = {}
-    for parameter in parameters:
-        if parameter.name not in SPECS:
-            continue
-        value = parameter.value
-        if parameter.name == "class_filter":
-            value = list(value or [])
-        reason = check(parameter.name, value)
-        if reason is not None:
-            raise ParameterError(reason)
-        changes[parameter.name] = value
+    changes = {p.name: _checked(p.name, p.value) for p in parameters if p.name in SPECS}
     return dataclasses.replace(current, **changes)
+
+
+def _checked(name: str, value):
+    """``value`` as DetectorParams holds it (``class_filter``: a list, unset → empty), checked by :func:`check`."""
+    if name == "class_filter":
+        value = list(value or [])
+    reason = check(name, value)
+    if reason is not None:
+        raise ParameterError(reason)
+    return value
