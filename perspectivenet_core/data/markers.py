@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry import (
-    EDGES, box_corners, box_points, camera_to_level, level_to_camera, quaternion_to_yaw_pitch_roll, yaw_to_quaternion,
+    EDGES, box_points, camera_to_level, level_to_camera, quaternion_to_yaw_pitch_roll, yaw_to_quaternion,
 )
 
 # visualization_msgs/Marker constants.
@@ -97,9 +97,8 @@ def detection_markers(
         return specs
     idx = np.zeros(n, dtype=np.int64) if class_indices is None else np.asarray(class_indices)
     quats = yaw_to_quaternion(boxes3d[:, 6], np.full(n, pitch), np.full(n, roll))
-    centres = level_to_camera(boxes3d[:, None, :3], pitch, roll)[:, 0]
-    corners = level_to_camera(box_corners(boxes3d), pitch, roll)
-    pts = level_to_camera(box_points(boxes3d), pitch, roll)
+    pts = level_to_camera(box_points(boxes3d), pitch, roll)  # (n, 9, 3) in C: centre, a … h
+    centres, corners = pts[:, 0], pts[:, 1:]
     # Python floats via tolist() once (per-element float() in loops dominated a 20-object frame).
     edge_points = corners[:, [j for e in EDGES for j in e]].tolist()
     tops = corners[:, :4].mean(1).tolist()
