@@ -30,7 +30,7 @@ import numpy as np
 
 from ..categories import MAIN_CLASSES, MERGED_CLASSES
 from ..data.records import ImageRecord
-from ..geometry import R_cl
+from ..geometry import level_to_camera
 from .ap import coco_ap, pr_curve, voc_ap
 from .errors import camera_errors, summarize_matches
 from .iou import iou2d_paired, iou3d_paired
@@ -105,7 +105,7 @@ def _gt_arrays(rec: ImageRecord, cfg: EvalConfig) -> dict[str, Any]:
             if not np.isfinite(np.asarray(getattr(o, field), dtype=np.float64)).all():
                 raise ValueError(f"ground truth image {rec.image_id}: object {k} ({o.category}): field {field!r} "
                                  f"contains NaN or infinity")
-    depth = boxes[:, :3] @ R_cl(np.array(rec.pitch), np.array(rec.roll))[2] if len(objs) else np.zeros(0)
+    depth = level_to_camera(boxes[:, :3], np.array(rec.pitch), np.array(rec.roll))[:, 2]
     return {
         "names": [_merged(o.category, cfg.merge_classes) for o in objs],
         "boxes3d": boxes, "boxes2d": np.array([o.box2d for o in objs], dtype=np.float64).reshape(-1, 4),

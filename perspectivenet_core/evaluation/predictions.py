@@ -93,7 +93,7 @@ def _from_level(boxes: np.ndarray, pitch: float, roll: float, rec: ImageRecord,
                 need_points: bool = True) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Boxes in their own level frame → (boxes in the GT frame, camera points (N, 9, 3) or None, depth (N,))."""
     Rcl = R_cl(np.array(pitch), np.array(roll))
-    center_cam = boxes[:, :3] @ Rcl.T
+    center_cam = level_to_camera(boxes[:, :3], np.array(pitch), np.array(roll))
     pts_c = level_to_camera(box_points(boxes), np.array(pitch), np.array(roll)) if need_points and len(boxes) \
         else (np.zeros((0, 9, 3)) if need_points else None)
     if abs(pitch - rec.pitch) < SAME_CAMERA_TOL and abs(roll - rec.roll) < SAME_CAMERA_TOL:
