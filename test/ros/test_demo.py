@@ -7,7 +7,6 @@ the Predictor the node calls, without DDS) and must land within 2 points of mAP@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
