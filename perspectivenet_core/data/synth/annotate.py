@@ -53,10 +53,15 @@ def tight_boxes(mask: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return boxes, counts
 
 
+def kept_objects(objects: list[Placed], ray: Raycast) -> list[int]:
+    """Indices of the objects that get a record: annotated ones with an unoccluded pixel in the image."""
+    return [i for i, o in enumerate(objects) if o.annotate and ray.unoccluded[i] > 0]
+
+
 def annotate(camera: Camera, objects: list[Placed], table: PartTable, ray: Raycast,
              config: SynthConfig) -> tuple[list[ObjectRecord], np.ndarray]:
     """Object records and the instance mask (H, W) int32 (−1 background, i → records[i])."""
-    keep = [i for i, o in enumerate(objects) if o.annotate and ray.unoccluded[i] > 0]
+    keep = kept_objects(objects, ray)
     remap = np.full(len(objects) + 1, -1, dtype=np.int32)  # last slot: background (part −1)
     remap[keep] = np.arange(len(keep), dtype=np.int32)
     owner = np.append(table.owner, len(objects)).astype(np.int64)  # part −1 → background slot

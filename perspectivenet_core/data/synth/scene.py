@@ -16,7 +16,7 @@ from typing import Iterator
 import numpy as np
 
 from ..records import ImageRecord
-from .annotate import annotate
+from .annotate import annotate, kept_objects
 from .camera import Camera, sample_camera
 from .clutter import ceiling_light
 from .config import SynthConfig
@@ -67,7 +67,7 @@ def build_scene(seed: int, config: SynthConfig | None = None) -> Scene:
     image = to_uint8(rgb, rng, exposure=float(rng.uniform(0.85, 1.2)), noise_std=float(rng.uniform(*config.noise_std)),
                      blur_sigma=blur)
     records, mask = annotate(camera, objects, table, ray, config)
-    kept = [i for i, o in enumerate(objects) if o.annotate and ray.unoccluded[i] > 0]
+    kept = kept_objects(objects, ray)
     record = ImageRecord(
         image_id=int(seed), width=camera.width, height=camera.height, K=camera.K.copy(), pitch=float(camera.pitch),
         roll=float(camera.roll), objects=records, image=image, depth=ray.depth.astype(np.float32),
