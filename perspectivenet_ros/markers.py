@@ -105,8 +105,7 @@ def detections_from_markers(markers, K: np.ndarray, width: int, height: int,
     boxes, names, scores, cube_pitch, cube_roll = boxes_from_markers(markers)
     if cube_pitch is not None:
         pitch, roll = cube_pitch, cube_roll
-    points = perspective_points(boxes, np.asarray(K, dtype=np.float64), pitch, roll).reshape(-1, 9, 2)
+    points = perspective_points(boxes, np.asarray(K, dtype=np.float64), pitch, roll)  # (N, 9, 2), N may be 0
     low, high = np.array([-0.5, -0.5]), np.array([width - 0.5, height - 0.5])
-    boxes2d = np.concatenate([np.clip(points.min(1), low, high), np.clip(points.max(1), low, high)], 1) \
-        if len(boxes) else np.zeros((0, 4))
+    boxes2d = np.concatenate([np.clip(points.min(1), low, high), np.clip(points.max(1), low, high)], 1)
     return MarkerDetections(names, scores, boxes, points, boxes2d, float(pitch), float(roll))
