@@ -110,6 +110,8 @@ def test_console_scripts_go_to_lib_package(install_prefix: Path) -> None:
     for path in _site_packages(install_prefix).glob(f"{PACKAGE}-*.egg-info/entry_points.txt"):
         entry_points.read(path)
     scripts = entry_points["console_scripts"] if entry_points.has_section("console_scripts") else {}
+    assert "detector" in scripts, f"no 'detector' console script in {PACKAGE}-*.egg-info/entry_points.txt " \
+                                  f"under {_site_packages(install_prefix)} (found {sorted(scripts)})"
     for name in scripts:
         script = install_prefix / "lib" / PACKAGE / name
         assert script.is_file() and os.access(script, os.X_OK), f"console script {name} not at {script}"
