@@ -31,7 +31,7 @@ import numpy as np
 
 from ..categories import CLASS_TO_ID
 from ..geometry import gravity_from_pitch_roll, omni3d_to_box3d, perspective_points, pitch_roll_from_gravity
-from ..geometry import NotGravityAlignedError, quaternion_to_matrix
+from ..geometry import NotGravityAlignedError, clip_boxes2d, quaternion_to_matrix
 from .bag_messages import (
     camera_from_info, camera_info_msg, compressed_image_msg, gravity_from_imu, header, image_from_msg, image_msg,
     imu_msg, marker_array_msg, open_typestore, stamp_ns,
@@ -259,10 +259,9 @@ def _object(where: str, m: Any, K: np.ndarray, g: np.ndarray, pitch: float, roll
         box, _, _ = box_from_cube(np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]), np.array([s.x, s.y, s.z]))
         ignore = True
     points = perspective_points(box, K, pitch, roll)
-    lo, hi = points.min(0), points.max(0)
-    limit_lo, limit_hi = np.array([-0.5, -0.5]), np.array([width - 0.5, height - 0.5])
-    clo, chi = np.clip(lo, limit_lo, limit_hi), np.clip(hi, limit_lo, limit_hi)
-    area = float(np.prod(hi - lo))
-    truncation = 1.0 - float(np.prod(chi - clo)) / area if area > 0 else 0.0
-    return ObjectRecord(category=name, box2d=np.concatenate([clo, chi]), box3d=box, points=points,
+    proj = np.concatenate([points.min(0), points.max(0)])
+    clipped = clip_boxes2d(proj, float(width), float(height))
+    area = float(np.prod(proj[2:] - proj[:2]))
+    truncation = 1.0 - float(np.prod(clipped[2:] - clipped[:2])) / area if area > 0 else 0.0
+    return ObjectRecord(category=name, box2d=clipped, box3d=box, points=points,
                         truncation=min(max(truncation, 0.0), 1.0), ignore=ignore, object_id=int(m.id))

@@ -35,7 +35,7 @@ import torch
 from torch import Tensor
 
 from ..categories import CLASS_TO_ID, CLASSES, typical_extents
-from ..geometry import flip_annotation, scale_intrinsics, scale_points
+from ..geometry import clip_boxes2d, flip_annotation, scale_intrinsics, scale_points
 from .omni3d_json import read_dataset
 from .records import ImageRecord
 
@@ -157,8 +157,7 @@ def _jitter(boxes: np.ndarray, fractions: np.ndarray, width: int, height: int) -
     """Shift box sides by ``fractions`` (N, 4) of the box size, clip to the image, keep valid boxes."""
     wh = np.concatenate([boxes[:, 2:] - boxes[:, :2]] * 2, 1)
     out = boxes + fractions * wh
-    out[:, 0::2] = out[:, 0::2].clip(-0.5, width - 0.5)
-    out[:, 1::2] = out[:, 1::2].clip(-0.5, height - 0.5)
+    out = clip_boxes2d(out, float(width), float(height))
     bad = (out[:, 2] - out[:, 0] < MIN_JITTERED_SIZE) | (out[:, 3] - out[:, 1] < MIN_JITTERED_SIZE)
     out[bad] = boxes[bad]
     return out

@@ -40,7 +40,7 @@ import cv2
 import numpy as np
 
 from ..categories import CLASSES, CLASS_TO_ID
-from ..geometry import box3d_to_omni3d, perspective_points, project
+from ..geometry import box3d_to_omni3d, clip_boxes2d, perspective_points, project
 from ._json_fields import DatasetFormatError, FieldReader, read_json
 from .omni3d_categories import map_category
 from .omni3d_gravity import resolve_boxes
@@ -180,8 +180,7 @@ def _annotations(rec: ImageRecord) -> list[dict]:
     behind = corners[..., 2].min(-1) <= 0
     proj = project(corners, np.asarray(rec.K, dtype=np.float64))
     proj_box = np.concatenate([proj.min(1), proj.max(1)], -1)
-    lo, hi = np.array([-0.5, -0.5]), np.array([rec.width - 0.5, rec.height - 0.5])
-    trunc_box = np.concatenate([np.clip(proj_box[:, :2], lo, hi), np.clip(proj_box[:, 2:], lo, hi)], -1)
+    trunc_box = clip_boxes2d(proj_box, float(rec.width), float(rec.height))
     out = []
     for i, o in enumerate(rec.objects):
         out.append({
@@ -336,8 +335,7 @@ def _box2d(a: FieldReader, points: np.ndarray, width: int, height: int) -> np.nd
                 if box[2] < box[0] or box[3] < box[1]:
                     raise DatasetFormatError(f"{a.path}: {a.where}: field {key!r} has x2 < x1 or y2 < y1: {box}")
                 return box
-    lo, hi = [-0.5, -0.5], [width - 0.5, height - 0.5]
-    return np.concatenate([np.clip(points.min(0), lo, hi), np.clip(points.max(0), lo, hi)])
+    return clip_boxes2d(np.concatenate([points.min(0), points.max(0)]), float(width), float(height))
 
 
 def _load_maps(r: FieldReader, rec: ImageRecord, root: Path) -> None:

@@ -9,7 +9,7 @@ from .boxes import (
     VERTICAL_EDGES, X_EDGES, Z_EDGES, box_corners, box_points, wrap_angle,
 )
 from .camera import (
-    backproject, denormalize_points, normalize_points, perspective_points, project,
+    backproject, clip_boxes2d, denormalize_points, normalize_points, perspective_points, project,
     scale_intrinsics, scale_points,
 )
 from .flip import (

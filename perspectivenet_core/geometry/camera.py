@@ -144,3 +144,18 @@ def scale_points(points: Tensor, sx: Tensor, sy: Tensor) -> Tensor:
     sx, sy = as_tensor(sx, points), as_tensor(sy, points)
     s = torch.stack([sx, sy] * (points.shape[-1] // 2), -1)
     return s * (points + 0.5) - 0.5
+
+
+@numpy_io
+def clip_boxes2d(boxes: Tensor, width: Tensor, height: Tensor) -> Tensor:
+    """Clip 2D boxes (..., 4) ``(x1, y1, x2, y2)`` to the image frame ``[−½, W − ½] × [−½, H − ½]``.
+
+    Convention: pixel centres at integers, so the frame's edges lie half a pixel outside
+    the first and last pixel centres.
+
+    >>> clip_boxes2d(torch.tensor([-3.0, 10.0, 700.0, 500.0]), 640, 480).tolist()
+    [-0.5, 10.0, 639.5, 479.5]
+    """
+    check_last_dims(boxes, (4,), "boxes")
+    hi = torch.stack([as_tensor(width, boxes), as_tensor(height, boxes)] * 2) - 0.5
+    return torch.minimum(boxes.clamp_min(-0.5), hi)

@@ -13,6 +13,7 @@ import numpy as np
 from perspectivenet_core import geometry as G
 
 WIDTH = 640.0
+HEIGHT = 480.0
 
 
 def cases(degenerate: bool = False) -> dict[str, tuple]:
@@ -47,6 +48,7 @@ def cases(degenerate: bool = False) -> dict[str, tuple]:
         "box_corners": (boxes,),
         "box_points": (boxes,),
         "camera_to_level": (p3, pitch, roll),
+        "clip_boxes2d": (boxes2d, width, np.array(HEIGHT)),
         "denormalize_points": (G.normalize_points(pts, boxes2d), boxes2d),
         "flip_annotation": (width, K, roll, boxes, boxes2d, pts),
         "flip_boxes2d": (boxes2d, width),

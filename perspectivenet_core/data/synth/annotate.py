@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from shapely.geometry import MultiPoint, box as shapely_box
 
-from ...geometry import box_corners, perspective_points
+from ...geometry import box_corners, clip_boxes2d, perspective_points
 from ..records import ObjectRecord
 from .camera import Camera
 from .config import SynthConfig
@@ -78,9 +78,8 @@ def annotate(camera: Camera, objects: list[Placed], table: PartTable, ray: Rayca
         ignore = vis < config.min_visibility or visible[j] < config.min_visible_pixels
         b2d = boxes2d[j]
         if visible[j] == 0:
-            lo = np.clip(corners_uv[j].min(0), -0.5, [camera.width - 0.5, camera.height - 0.5])
-            hi = np.clip(corners_uv[j].max(0), -0.5, [camera.width - 0.5, camera.height - 0.5])
-            b2d = np.concatenate([lo, hi])
+            proj = np.concatenate([corners_uv[j].min(0), corners_uv[j].max(0)]).astype(np.float64)
+            b2d = clip_boxes2d(proj, float(camera.width), float(camera.height))
         records.append(ObjectRecord(
             category=objects[i].category, box2d=b2d.astype(np.float64), box3d=boxes3d[j].astype(np.float64),
             points=np.asarray(points[j], dtype=np.float64), visibility=min(vis, 1.0),
