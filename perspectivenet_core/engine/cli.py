@@ -15,6 +15,7 @@ folder's ``config.json`` is the run's config (``--config`` may then be left out)
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -41,6 +42,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", required=True, type=Path, help="run folder (created; resumed if it holds a run)")
     p.add_argument("--device", default="auto", help="cpu | cuda | cuda:N | auto (default: auto)")
     p.add_argument("--iters", type=int, help="total iterations (lr steps, warm-up scale along)")
+    p.add_argument("--init-from", type=Path, metavar="CHECKPOINT",
+                   help="start a new run from this checkpoint's weights (fine-tuning; same architecture)")
     p.add_argument("--resume", action="store_true", help="require a run to resume in --out (error if none)")
     p.add_argument("--until", type=int, help="stop (checkpointed) after this iteration; rerun to continue")
     p.add_argument("--threads", type=int, help="torch CPU threads per process (default: torch's choice)")
@@ -59,6 +62,10 @@ def resolve_config(args: argparse.Namespace) -> TrainConfig:
         if args.iters < 1:
             raise ValueError(f"--iters must be >= 1; got {args.iters}")
         cfg = cfg.with_iters(args.iters)
+    if args.init_from is not None:
+        if not args.init_from.is_file():
+            raise FileNotFoundError(f"--init-from: {args.init_from} does not exist")
+        cfg = dataclasses.replace(cfg, init_from=str(args.init_from.resolve()))
     return cfg
 
 

@@ -8,16 +8,19 @@ Steps (each prints the command it runs; every step may be rerun):
 1. ``data``: the SynthRooms splits under ``CACHE/synthrooms/`` (:data:`SPLITS`), each only
    if missing. A split is generated into ``.NAME.tmp`` and renamed when complete, so an
    interrupted generation restarts cleanly.
-2. ``train``: ``perspectivenet-train --config config/train_default.yaml`` on
-   ``CACHE/runs/default`` (resumable: rerunning continues where it stopped; a finished
-   run is left as it is).
-3. ``eval``: ``perspectivenet-eval --checkpoint runs/default/model.safetensors`` on the
-   ``test`` and ``test_730x530`` splits into ``runs/default/eval_test*/``.
+2. ``train``: the :data:`STAGES` in order, each ``perspectivenet-train --config ...`` on its
+   own ``CACHE/runs/NAME`` folder: ``default`` (``config/train_default.yaml``, from random
+   weights) and then ``default_ft`` (``config/train_default_finetune.yaml``, a longer schedule
+   started from ``default``'s final weights with ``--init-from``). Each is resumable
+   (rerunning continues where it stopped); a finished stage is left as it is.
+3. ``eval``: ``perspectivenet-eval --checkpoint runs/default_ft/model.safetensors`` (the last
+   stage) on the ``test`` and ``test_730x530`` splits into ``runs/default_ft/eval_test*/``.
 4. ``publish``: exports the model to ``perspectivenet_core/models/default.safetensors``
    with its weights in float16 (:func:`export_shipped`: half the size, loaded back into the
    float32 model; refused above :data:`MAX_MODEL_MB`), and copies ``curves.png`` plus the two
    evaluations' reports and plots (small files; no predictions) into ``docs/results/``.
 
+``--config FILE`` replaces the stages by one run of FILE on ``runs/default``.
 ``--ship PATH`` only exports the checkpoint PATH as the shipped model (e.g. a run's
 ``last.safetensors``), nothing else.
 
@@ -42,9 +45,9 @@ from pathlib import Path
 #: The repository checkout this module lives in (config/, docs/, perspectivenet_core/models/).
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_CONFIG = REPO / "config" / "train_default.yaml"
+FINETUNE_CONFIG = REPO / "config" / "train_default_finetune.yaml"
 DEFAULT_MODEL_OUT = REPO / "perspectivenet_core" / "models" / "default.safetensors"
 DEFAULT_RESULTS_OUT = REPO / "docs" / "results"
-RUN_NAME = "default"
 STEPS = ("data", "train", "eval", "publish")
 #: Largest model file the repository ships.
 MAX_MODEL_MB = 25.0
@@ -60,6 +63,21 @@ class Split:
     seed: int
     num: int
     size: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One training run of the recipe: run folder name, config, and the stage whose final weights start it."""
+
+    name: str
+    config: Path | str
+    init_from: str | None = None
+
+
+#: The shipped model's training: a from-scratch run, then a longer one started from its weights
+#: (the second stage was added when the first proved far from converged; both together are the recipe).
+STAGES = (Stage("default", DEFAULT_CONFIG), Stage("default_ft", FINETUNE_CONFIG, init_from="default"))
+TINY_STAGES = (Stage("default", "tiny"), Stage("default_ft", "tiny", init_from="default"))
 
 
 #: The default model's data: train / val / test at the training camera, and a test split at
@@ -113,15 +131,21 @@ def default_cache() -> Path:
 class Recipe:
     """The recipe's steps on one cache folder; ``dry_run`` prints the commands without running them."""
 
-    def __init__(self, cache: Path, *, config: Path | str = DEFAULT_CONFIG, device: str = "auto",
+    def __init__(self, cache: Path, *, stages: tuple[Stage, ...] = STAGES, device: str = "auto",
                  threads: int | None = None, workers: int | None = None, iters: int | None = None,
                  splits: tuple[Split, ...] = SPLITS, model_out: Path = DEFAULT_MODEL_OUT,
                  results_out: Path = DEFAULT_RESULTS_OUT, max_model_mb: float | None = MAX_MODEL_MB,
                  dry_run: bool = False) -> None:
-        self.cache, self.config, self.device, self.threads = Path(cache), config, device, threads
+        if not stages:
+            raise ValueError("Recipe needs at least one training stage")
+        self.cache, self.stages, self.device, self.threads = Path(cache), stages, device, threads
         self.workers, self.iters, self.splits, self.dry_run = workers, iters, splits, dry_run
         self.model_out, self.results_out, self.max_model_mb = Path(model_out), Path(results_out), max_model_mb
-        self.run_dir = self.cache / "runs" / RUN_NAME
+        #: The last stage's folder: its model is evaluated and published.
+        self.run_dir = self.stage_dir(stages[-1])
+
+    def stage_dir(self, stage: Stage) -> Path:
+        return self.cache / "runs" / stage.name
 
     def split_json(self, name: str) -> Path:
         return self.cache / "synthrooms" / name / "synthrooms.json"
@@ -157,17 +181,24 @@ class Recipe:
                 tmp.rename(final)
 
     def train(self) -> None:
-        """Train (or continue training) ``runs/default``."""
-        if (self.run_dir / "model.safetensors").is_file() and self.iters is None:
-            self._say(f"train: {self.run_dir / 'model.safetensors'} exists; the run is finished")
+        """Train (or continue training) each stage in turn."""
+        for stage in self.stages:
+            self.train_stage(stage)
+
+    def train_stage(self, stage: Stage) -> None:
+        run_dir = self.stage_dir(stage)
+        if (run_dir / "model.safetensors").is_file() and self.iters is None:
+            self._say(f"train: {run_dir / 'model.safetensors'} exists; the {stage.name} stage is finished")
             return
-        cmd = [sys.executable, "-m", "perspectivenet_core.engine.cli", "--config", str(self.config),
-               "--data", str(self.split_json("train")), "--out", str(self.run_dir), "--device", self.device,
+        cmd = [sys.executable, "-m", "perspectivenet_core.engine.cli", "--config", str(stage.config),
+               "--data", str(self.split_json("train")), "--out", str(run_dir), "--device", self.device,
                "--no-progress"]
+        if stage.init_from is not None:
+            cmd += ["--init-from", str(self.cache / "runs" / stage.init_from / "model.safetensors")]
         cmd += ["--threads", str(self.threads)] if self.threads else []
         cmd += ["--iters", str(self.iters)] if self.iters else []
-        resuming = (self.run_dir / "train_state.safetensors").exists()
-        self._say(f"train: {self.run_dir} ({'resuming' if resuming else 'new run'})")
+        resuming = (run_dir / "train_state.safetensors").exists()
+        self._say(f"train: {stage.name} stage in {run_dir} ({'resuming' if resuming else 'new run'})")
         self._run(cmd)
 
     def eval(self) -> None:
@@ -204,7 +235,8 @@ class Recipe:
                 shutil.copyfile(src, dst)
 
     def run(self, steps: tuple[str, ...] = STEPS) -> None:
-        self._say(f"cache {self.cache}; config {self.config}; device {self.device}; steps {','.join(steps)}"
+        stages = ", ".join(f"{st.name} ({st.config})" for st in self.stages)
+        self._say(f"cache {self.cache}; stages {stages}; device {self.device}; steps {','.join(steps)}"
                   + (" (dry run)" if self.dry_run else ""))
         for step in steps:
             getattr(self, step)()
@@ -227,7 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                             "~/.cache/perspectivenet)")
     p.add_argument("--device", default="auto", help="training/evaluation device: cpu | cuda | auto")
     p.add_argument("--steps", type=_steps, default=STEPS, help=f"comma-separated subset of {','.join(STEPS)}")
-    p.add_argument("--config", default=None, help=f"training config (default {DEFAULT_CONFIG.relative_to(REPO)})")
+    p.add_argument("--config", default=None, help="one training config run instead of the stages (default: "
+                   f"{DEFAULT_CONFIG.relative_to(REPO)}, then {FINETUNE_CONFIG.relative_to(REPO)})")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads for training")
     p.add_argument("--workers", type=int, default=None, help="SynthRooms processes (default: all cores)")
     p.add_argument("--model-out", type=Path, default=DEFAULT_MODEL_OUT, help="where publish copies the model")
@@ -253,11 +286,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     cache = args.cache or default_cache()
     if args.tiny:
-        recipe = Recipe(cache, config=args.config or "tiny", device=args.device, threads=args.threads or 1,
+        stages = (Stage("default", args.config),) if args.config else TINY_STAGES
+        recipe = Recipe(cache, stages=stages, device=args.device, threads=args.threads or 1,
                         workers=args.workers or 1, iters=2, splits=TINY_SPLITS, model_out=args.model_out,
                         results_out=args.results_out, max_model_mb=None, dry_run=args.dry_run)
     else:
-        recipe = Recipe(cache, config=args.config or DEFAULT_CONFIG, device=args.device, threads=args.threads,
+        stages = (Stage("default", args.config),) if args.config else STAGES
+        recipe = Recipe(cache, stages=stages, device=args.device, threads=args.threads,
                         workers=args.workers, model_out=args.model_out, results_out=args.results_out,
                         dry_run=args.dry_run)
     try:

@@ -35,7 +35,7 @@ from torch import Tensor, nn
 from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Dataset
 
-from .checkpoint import load_state_strict, make_provenance, save_checkpoint
+from .checkpoint import load_checkpoint, load_state_strict, make_provenance, save_checkpoint
 from .config import TrainConfig
 from .distributed import (
     DistInfo, IterationBatchSampler, all_gather_ints, all_reduce_mean, barrier, epoch_permutation,
@@ -172,6 +172,20 @@ class Trainer:
             self._truncate_log(it)
         return it
 
+    def init_weights(self, path: str | Path) -> None:
+        """Start from the weights of checkpoint ``path`` (fine-tuning); optimizer and iteration start afresh.
+
+        The checkpoint must hold this config's architecture (same tensor names and shapes);
+        the class mean sizes stay those of this run's training data.
+        Raises:
+            CheckpointError: unreadable file or tensors that do not fit the model.
+        """
+        state, _ = load_checkpoint(path)
+        own = self.model.state_dict()
+        if "class_mean_sizes" in own:
+            state["class_mean_sizes"] = own["class_mean_sizes"]
+        load_state_strict(self.model, state, path)
+
     def _truncate_log(self, iteration: int) -> None:
         """Drop log lines of steps after ``iteration`` (written after the last checkpoint)."""
         path = self.out_dir / LOG_FILE
@@ -247,6 +261,8 @@ class Trainer:
         cfg, main = self.cfg, self.info.is_main
         self.out_dir.mkdir(parents=True, exist_ok=True)
         start = self.resume()
+        if start == 0 and cfg.init_from:
+            self.init_weights(cfg.init_from)
         barrier(self.info)
         stop = cfg.max_iters if until is None else max(start, min(until, cfg.max_iters))
         loader = DataLoader(self.source, batch_sampler=IterationBatchSampler(cfg.batch_size, start, stop, self.info),

@@ -28,12 +28,15 @@ def test_splits_are_the_agreed_folders_seeds_and_sizes():
     assert [split for split, _ in EVALS] == ["test", "test_730x530"]
 
 
-def test_committed_config_loads_and_is_the_default(tmp_path):
+def test_committed_configs_load_and_the_stages_share_one_network(tmp_path):
     from perspectivenet_core.engine.config import load_train_config
 
     assert recipe.DEFAULT_CONFIG == REPO / "config" / "train_default.yaml"
-    cfg = load_train_config(recipe.DEFAULT_CONFIG)
-    assert cfg.max_iters > 0 and cfg.model.num_classes == 30
+    assert [(s.name, s.config, s.init_from) for s in recipe.STAGES] == [
+        ("default", recipe.DEFAULT_CONFIG, None), ("default_ft", recipe.FINETUNE_CONFIG, "default")]
+    first, second = (load_train_config(s.config) for s in recipe.STAGES)
+    assert first.max_iters > 0 and first.model.num_classes == 30 and second.max_iters > first.max_iters
+    assert second.model == first.model  # --init-from needs the same tensors
 
 
 def test_cache_default_follows_pn_cache(monkeypatch, tmp_path):
@@ -52,8 +55,11 @@ def test_dry_run_prints_every_command_and_writes_nothing(tmp_path, capsys):
     for split in SPLITS:
         assert f"--seed {split.seed}" in out and "--size {}x{}".format(*split.size) in out
         assert str(tmp_path / "cache" / "synthrooms" / f".{split.name}.tmp") in out
-    run = tmp_path / "cache" / "runs" / "default"
-    assert f"--config {recipe.DEFAULT_CONFIG}" in out and f"--out {run} --device cpu" in out
+    first, run = tmp_path / "cache" / "runs" / "default", tmp_path / "cache" / "runs" / "default_ft"
+    assert f"--config {recipe.DEFAULT_CONFIG}" in out and f"--out {first} --device cpu" in out
+    assert f"--config {recipe.FINETUNE_CONFIG}" in out and f"--out {run} --device cpu" in out
+    assert f"--init-from {first / 'model.safetensors'}" in out
+    assert out.index(f"--out {first} ") < out.index(f"--out {run} ")  # stage order
     for _, folder in EVALS:
         assert f"--checkpoint {run / 'model.safetensors'} --out {run / folder}" in out
     assert f"{run / 'model.safetensors'} -> {model_out}" in out
@@ -70,7 +76,13 @@ def test_existing_splits_are_kept_and_a_finished_run_is_not_retrained(tmp_path, 
     Recipe(cache, dry_run=True).run(("data", "train"))
     out = capsys.readouterr().out
     assert out.count("exists; kept") == len(SPLITS) and "synth.cli" not in out
-    assert "the run is finished" in out and "engine.cli" not in out
+    assert "the default stage is finished" in out  # the first stage is not retrained ...
+    assert out.count("engine.cli") == 1 and "--init-from" in out  # ... the second one starts from it
+    (cache / "runs" / "default_ft").mkdir(parents=True)
+    (cache / "runs" / "default_ft" / "model.safetensors").write_bytes(b"")
+    Recipe(cache, dry_run=True).run(("train",))
+    out = capsys.readouterr().out
+    assert "the default_ft stage is finished" in out and "engine.cli" not in out
 
 
 def test_a_split_folder_without_its_json_is_refused(tmp_path):
@@ -99,7 +111,7 @@ def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
         assert data["images"][0]["id"] == split.seed
         assert not (cache / "synthrooms" / f".{split.name}.tmp").exists()
     assert json.loads((cache / "synthrooms" / "test_730x530" / "synthrooms.json").read_text())["images"][0]["width"] == 146
-    from perspectivenet_core.engine.checkpoint import load_checkpoint
+    from perspectivenet_core.engine.checkpoint import load_checkpoint, read_metadata
 
     load_checkpoint(pub / "default.safetensors")
     for split, _ in EVALS:
@@ -107,6 +119,12 @@ def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
     capsys.readouterr()
     assert main(argv) == 0  # rerun: data kept, training already at its end
     assert capsys.readouterr().out.count("exists; kept") == len(SPLITS)
+    from perspectivenet_core.engine.config import TrainConfig
+
+    second = TrainConfig.from_dict(json.loads((cache / "runs" / "default_ft" / "config.json").read_text()))
+    assert second.init_from == str((cache / "runs" / "default" / "model.safetensors").resolve())
+    assert read_metadata(pub / "default.safetensors").provenance["shipped_export"]["from"] == str(
+        cache / "runs" / "default_ft" / "model.safetensors")
 
 
 def test_shipped_export_halves_the_parameters_and_loads_back(tmp_path, capsys):

@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+import torch
 
 from perspectivenet_core.engine.checkpoint import read_metadata
 from perspectivenet_core.engine.cli import main
@@ -61,3 +62,51 @@ def test_cli_end_to_end_and_resume(synth_json, tmp_path, capsys):
     assert "different config" in capsys.readouterr().err
     assert main(["--data", str(tmp_path / "missing.json"), "--out", str(tmp_path / "r2"), "--config", "tiny"]) == 2
     assert "missing.json" in capsys.readouterr().err
+
+
+def test_init_from_starts_a_new_run_from_the_checkpoints_weights(synth_json, tmp_path, capsys):
+    from perspectivenet_core.engine.checkpoint import load_checkpoint
+    from perspectivenet_core.engine.config import TrainConfig
+
+    common = ["--data", str(synth_json), "--device", "cpu", "--no-progress"]
+    assert main(common + ["--config", "tiny", "--iters", "2", "--out", str(tmp_path / "a")]) == 0
+    source = tmp_path / "a" / "model.safetensors"
+    weights, _ = load_checkpoint(source)
+
+    # One step at a vanishing learning rate: the run's final weights are its starting point.
+    still = tmp_path / "still.yaml"
+    still.write_text("preset: tiny\nmax_iters: 1\nlr_steps: []\nwarmup_iters: 0\nlr: 1.0e-12\n")
+    run = tmp_path / "b"
+    assert main(common + ["--config", str(still), "--out", str(run), "--init-from", str(source)]) == 0
+    assert "started at iteration 0, finished 1" in capsys.readouterr().err
+    tuned, _ = load_checkpoint(run / "model.safetensors")
+    assert set(tuned) == set(weights)
+    differ = [k for k in weights if not torch.allclose(tuned[k], weights[k], atol=1e-8, rtol=0)]
+    assert differ == [], differ[:5]
+    cfg = TrainConfig.from_dict(json.loads((run / "config.json").read_text()))
+    assert cfg.init_from == str(source.resolve())  # part of the run's config: a resume checks it
+
+    # The same config from random weights ends elsewhere: the equality above is the init, not chance.
+    assert main(common + ["--config", str(still), "--out", str(tmp_path / "c")]) == 0
+    fresh, _ = load_checkpoint(tmp_path / "c" / "model.safetensors")
+    key = "roi_heads.box_predictor.cls_score.weight"
+    assert not torch.allclose(fresh[key], weights[key], atol=1e-4)
+
+
+def test_init_from_bad_checkpoints_are_one_line_errors_naming_the_file(synth_json, tmp_path, capsys):
+    base = ["--data", str(synth_json), "--device", "cpu", "--no-progress", "--iters", "1"]
+    assert main(base + ["--config", "tiny", "--out", str(tmp_path / "x"), "--init-from",
+                        str(tmp_path / "none.safetensors")]) == 2
+    assert "none.safetensors does not exist" in capsys.readouterr().err
+    junk = tmp_path / "junk.safetensors"
+    junk.write_bytes(b"not a checkpoint")
+    assert main(base + ["--config", "tiny", "--out", str(tmp_path / "y"), "--init-from", str(junk)]) == 2
+    assert "junk.safetensors" in capsys.readouterr().err
+    # Another architecture: the tensors that do not fit are named.
+    assert main(base + ["--config", "tiny", "--out", str(tmp_path / "a")]) == 0
+    wide = tmp_path / "wide.yaml"
+    wide.write_text("preset: tiny\nmax_iters: 1\nlr_steps: []\nmodel:\n  fc_dim: 32\n")
+    assert main(base + ["--config", str(wide), "--out", str(tmp_path / "z"), "--init-from",
+                        str(tmp_path / "a" / "model.safetensors")]) == 2
+    err = capsys.readouterr().err
+    assert "model.safetensors" in err and "shape mismatch" in err
