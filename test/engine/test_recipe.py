@@ -154,3 +154,25 @@ def test_shipped_export_halves_the_parameters_and_loads_back(tmp_path, capsys):
         assert torch.equal(value, expected), name
     assert main(["--ship", str(tmp_path / "missing.safetensors"), "--model-out", str(dst)]) == 2
     assert "missing.safetensors" in capsys.readouterr().err
+
+
+def test_the_shipped_model_starts_a_fine_tuning_run_of_the_finetune_config(synth_json, tmp_path):
+    """README: --init-from perspectivenet_core/models/default.safetensors with the stage-2 config."""
+    import dataclasses
+
+    import torch
+
+    from perspectivenet_core.engine.checkpoint import load_checkpoint
+    from perspectivenet_core.engine.cli import build_trainer
+    from perspectivenet_core.engine.config import load_train_config
+
+    cfg = dataclasses.replace(load_train_config(recipe.FINETUNE_CONFIG), init_from=str(recipe.DEFAULT_MODEL_OUT))
+    trainer = build_trainer(cfg, synth_json, tmp_path / "run", device=torch.device("cpu"), progress=False)
+    own_sizes = trainer.model.class_mean_sizes.clone()
+    trainer.init_weights(cfg.init_from)
+    shipped, _ = load_checkpoint(recipe.DEFAULT_MODEL_OUT)
+    state = trainer.model.state_dict()
+    assert all(torch.equal(state[k], shipped[k].to(state[k].dtype)) for k in shipped if k != "class_mean_sizes")
+    assert state["class_mean_sizes"].dtype == torch.float32
+    assert torch.equal(state["class_mean_sizes"], own_sizes)  # the new data's sizes, not the checkpoint's
+    assert not torch.equal(own_sizes, shipped["class_mean_sizes"].float())
