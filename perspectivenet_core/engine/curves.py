@@ -1,7 +1,8 @@
-"""Learning curves from a run's ``log.jsonl`` → PNG (matplotlib, headless)."""
+"""Learning curves from a run's ``log.jsonl`` (or the logs of consecutive runs) → PNG (matplotlib, headless)."""
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 #: Curves are smoothed with a running mean over this many logged steps (raw values drawn faintly).
@@ -32,15 +33,43 @@ def _smooth(values: list[float], window: int) -> list[float]:
     return out
 
 
-def plot_curves(log_path: str | Path, out_png: str | Path) -> Path:
-    """Draw total and per-term training losses (log scale), validation metrics and the learning rate."""
+def read_stages(log_paths: Sequence[str | Path]) -> tuple[list[dict], list[dict], list[int]]:
+    """The logs of consecutive runs (a fine-tuning run after the one it started from) as one history.
+
+    Each run's iterations are shifted by the last iteration of the runs before it.
+    Returns:
+        ``(train records, validation records, the iteration where each later run starts)``.
+    """
+    train, val, starts, offset = [], [], [], 0
+    for n, path in enumerate(log_paths):
+        run_train, run_val = read_log(path)
+        if n:
+            starts.append(offset)
+        train += [{**r, "iter": r["iter"] + offset} for r in run_train]
+        val += [{**r, "iter": r["iter"] + offset} for r in run_val]
+        offset += max((r["iter"] for r in run_train), default=0)
+    return train, val, starts
+
+
+def plot_curves(log_path: str | Path | Sequence[str | Path], out_png: str | Path) -> Path:
+    """Draw total and per-term training losses (log scale), validation metrics and the learning rate.
+
+    ``log_path`` may be a list of the logs of consecutive runs (:func:`read_stages`); a dotted
+    vertical line marks where each later run starts.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    train, val = read_log(log_path)
+    paths = [log_path] if isinstance(log_path, (str, Path)) else list(log_path)
+    train, val, starts = read_stages(paths)
     fig, (ax_loss, ax_val) = plt.subplots(1, 2, figsize=(14, 6.5))
+    for ax in (ax_loss, ax_val):
+        for n, start in enumerate(starts):
+            ax.axvline(start, color="grey", ls=":", lw=1.0)
+            ax.annotate(f"run {n + 2} starts", (start, 1.0), xycoords=("data", "axes fraction"), fontsize=7,
+                        ha="left", va="top", color="grey")
     colours = plt.get_cmap("tab20").colors
     if train:
         its = [r["iter"] for r in train]

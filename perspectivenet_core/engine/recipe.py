@@ -13,12 +13,15 @@ Steps (each prints the command it runs; every step may be rerun):
    weights) and then ``default_ft`` (``config/train_default_finetune.yaml``, a longer schedule
    started from ``default``'s final weights with ``--init-from``). Each is resumable
    (rerunning continues where it stopped); a finished stage is left as it is.
-3. ``eval``: ``perspectivenet-eval --checkpoint runs/default_ft/model.safetensors`` (the last
-   stage) on the ``test`` and ``test_730x530`` splits into ``runs/default_ft/eval_test*/``.
-4. ``publish``: exports the model to ``perspectivenet_core/models/default.safetensors``
+3. ``eval``: model selection, then the test evaluation. Each stage's final model is evaluated
+   on ``val`` (``runs/NAME/eval_val/``); the best validation mAP@0.15 (main classes) is chosen
+   (``runs/selected.json``; a tie goes to the later stage), and only that model is evaluated
+   on the ``test`` and ``test_730x530`` splits (``runs/NAME/eval_test*/``).
+4. ``publish``: exports the selected model to ``perspectivenet_core/models/default.safetensors``
    with its weights in float16 (:func:`export_shipped`: half the size, loaded back into the
-   float32 model; refused above :data:`MAX_MODEL_MB`), and copies ``curves.png`` plus the two
-   evaluations' reports and plots (small files; no predictions) into ``docs/results/``.
+   float32 model; refused above :data:`MAX_MODEL_MB`), draws the learning curves of the stages
+   up to it as one history into ``docs/results/curves.png``, and copies ``selected.json`` and its
+   three evaluations' reports and plots (small files; no predictions) into ``docs/results/``.
 
 ``--config FILE`` replaces the stages by one run of FILE on ``runs/default``.
 ``--ship PATH`` only exports the checkpoint PATH as the shipped model (e.g. a run's
@@ -90,6 +93,10 @@ SPLITS = (
 )
 #: The evaluations: (split, output folder in the run).
 EVALS = (("test", "eval_test"), ("test_730x530", "eval_test_730x530"))
+#: Each stage's evaluation on the validation split (model selection), in its run folder.
+VAL_EVAL = "eval_val"
+#: The eval step's choice, in ``CACHE/runs/`` (and copied to docs/results/).
+SELECTION_FILE = "selected.json"
 TINY_SPLITS = tuple(Split(s.name, s.seed, n, size) for s, n, size in zip(
     SPLITS, (4, 2, 2, 2), ((128, 96), (128, 96), (128, 96), (146, 106))))
 
@@ -201,30 +208,77 @@ class Recipe:
         self._say(f"train: {stage.name} stage in {run_dir} ({'resuming' if resuming else 'new run'})")
         self._run(cmd)
 
-    def eval(self) -> None:
-        """Evaluate the final model on both test splits."""
-        model = self.run_dir / "model.safetensors"
-        if not model.is_file() and not self.dry_run:
-            raise FileNotFoundError(f"{model}: no final model yet (run the train step to the end)")
+    def _evaluate(self, model: Path, split: str, out: Path, method: str) -> None:
         device = "cpu" if self.device == "auto" else self.device
+        self._say(f"eval: {model} on {split} -> {out}")
+        self._run([sys.executable, "-m", "perspectivenet_core.evaluation.cli", "--gt", str(self.split_json(split)),
+                   "--checkpoint", str(model), "--out", str(out), "--device", device, "--method", method])
+
+    def eval(self) -> None:
+        """Model selection on ``val`` among the stages' final models, then the chosen one on both test splits.
+
+        Writes ``runs/selected.json``: the chosen stage and every stage's validation mAP@0.15.
+        """
+        last = self.run_dir / "model.safetensors"
+        if not last.is_file() and not self.dry_run:
+            raise FileNotFoundError(f"{last}: no final model yet (run the train step to the end)")
+        candidates = [st for st in self.stages if self.dry_run or (self.stage_dir(st) / "model.safetensors").is_file()]
+        scores: dict[str, dict[str, float]] = {}
+        for stage in candidates:
+            out = self.stage_dir(stage) / VAL_EVAL
+            self._evaluate(self.stage_dir(stage) / "model.safetensors", "val", out,
+                           f"PerspectiveNet {stage.name} (val)")
+            if not self.dry_run:
+                main = json.loads((out / "report.json").read_text())["main"]
+                scores[stage.name] = {"mAP": main["mAP"], "mAP_all": main["mAP_all"]}
+        # The best validation mAP wins; a tie goes to the later (longer-trained) stage.
+        best = max(reversed(candidates), key=lambda st: scores.get(st.name, {}).get("mAP") or 0.0)
+        self._say(f"eval: selected the {best.name} stage (validation mAP@0.15 "
+                  + ", ".join(f"{name} {v['mAP']:.4f}" for name, v in scores.items()) + ")")
+        if not self.dry_run:
+            selection = {"selected": best.name, "metric": "val mAP@0.15, main classes", "val": scores}
+            self.selection_file.write_text(json.dumps(selection, indent=2) + "\n")
         for split, folder in EVALS:
-            self._say(f"eval: {model.name} on {split} -> {self.run_dir / folder}")
-            self._run([sys.executable, "-m", "perspectivenet_core.evaluation.cli", "--gt", str(self.split_json(split)),
-                       "--checkpoint", str(model), "--out", str(self.run_dir / folder), "--device", device,
-                       "--method", f"PerspectiveNet default ({split})"])
+            self._evaluate(self.stage_dir(best) / "model.safetensors", split, self.stage_dir(best) / folder,
+                           f"PerspectiveNet default ({split})")
+
+    @property
+    def selection_file(self) -> Path:
+        return self.cache / "runs" / SELECTION_FILE
+
+    def selected_stage(self) -> Stage:
+        """The stage the eval step chose (the last stage in a dry run)."""
+        if self.dry_run and not self.selection_file.is_file():
+            return self.stages[-1]
+        if not self.selection_file.is_file():
+            raise FileNotFoundError(f"{self.selection_file}: no model selection yet (run the eval step)")
+        name = json.loads(self.selection_file.read_text())["selected"]
+        by_name = {st.name: st for st in self.stages}
+        if name not in by_name:
+            raise ValueError(f"{self.selection_file}: selected stage {name!r} is not one of {sorted(by_name)}")
+        return by_name[name]
 
     def publish(self) -> None:
-        """Export the model into the package and copy the small result files into docs/results/."""
-        model = self.run_dir / "model.safetensors"
-        copies = [(self.run_dir / "curves.png", self.results_out / "curves.png")]
-        copies += [(self.run_dir / folder / name, self.results_out / split / name)
-                   for split, folder in EVALS for name in EVAL_FILES]
+        """Export the selected model into the package; its reports, the selection and the curves to docs/results/."""
+        stage = self.selected_stage()
+        run_dir = self.stage_dir(stage)
+        model = run_dir / "model.safetensors"
+        copies = [(self.selection_file, self.results_out / SELECTION_FILE)]
+        copies += [(run_dir / folder / name, self.results_out / split / name)
+                   for split, folder in ((("val", VAL_EVAL),) + EVALS) for name in EVAL_FILES]
         self._say(f"publish: {model} -> {self.model_out} (float16 weights)")
         if not self.dry_run:
             if not model.is_file():
                 raise FileNotFoundError(f"{model}: no final model to publish")
             export_shipped(model, self.model_out, max_mb=self.max_model_mb)
             self._say(f"publish: {self.model_out} is {self.model_out.stat().st_size / 2**20:.1f} MB")
+        logs = [self.stage_dir(st) / "log.jsonl" for st in self.stages[:self.stages.index(stage) + 1]]
+        self._say(f"publish: curves of {', '.join(str(p) for p in logs)} -> {self.results_out / 'curves.png'}")
+        if not self.dry_run:
+            from .curves import plot_curves
+
+            self.results_out.mkdir(parents=True, exist_ok=True)
+            plot_curves([p for p in logs if p.is_file()], self.results_out / "curves.png")
         for src, dst in copies:
             if not self.dry_run and not src.is_file():
                 self._say(f"publish: {src} missing; skipped")

@@ -60,6 +60,9 @@ def test_dry_run_prints_every_command_and_writes_nothing(tmp_path, capsys):
     assert f"--config {recipe.FINETUNE_CONFIG}" in out and f"--out {run} --device cpu" in out
     assert f"--init-from {first / 'model.safetensors'}" in out
     assert out.index(f"--out {first} ") < out.index(f"--out {run} ")  # stage order
+    for stage in (first, run):  # model selection: every stage on val
+        assert f"--gt {tmp_path / 'cache' / 'synthrooms' / 'val' / 'synthrooms.json'} --checkpoint " \
+               f"{stage / 'model.safetensors'} --out {stage / 'eval_val'}" in out
     for _, folder in EVALS:
         assert f"--checkpoint {run / 'model.safetensors'} --out {run / folder}" in out
     assert f"{run / 'model.safetensors'} -> {model_out}" in out
@@ -83,6 +86,39 @@ def test_existing_splits_are_kept_and_a_finished_run_is_not_retrained(tmp_path, 
     Recipe(cache, dry_run=True).run(("train",))
     out = capsys.readouterr().out
     assert "the default_ft stage is finished" in out and "engine.cli" not in out
+
+
+@pytest.mark.parametrize("val_maps, chosen", [((0.30, 0.25), "default"), ((0.20, 0.25), "default_ft"),
+                                               ((0.25, 0.25), "default_ft")])
+def test_the_best_validation_map_is_selected_tested_and_published(tmp_path, monkeypatch, capsys, val_maps, chosen):
+    """Selection logic only: the evaluation CLI is replaced by a writer of its report.json (the real
+    evaluation runs in test_tiny_recipe_end_to_end_and_rerun)."""
+    cache = tmp_path / "cache"
+    for stage in recipe.STAGES:
+        (cache / "runs" / stage.name).mkdir(parents=True)
+        (cache / "runs" / stage.name / "model.safetensors").write_bytes(b"")
+    evaluated = []
+
+    def fake_evaluate(self, model, split, out, method):
+        evaluated.append((model.parent.name, split))
+        value = val_maps[[st.name for st in recipe.STAGES].index(model.parent.name)]
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "report.json").write_text(json.dumps({"main": {"mAP": value, "mAP_all": value / 2}}))
+
+    monkeypatch.setattr(Recipe, "_evaluate", fake_evaluate)
+    rec = Recipe(cache)
+    rec.eval()
+    assert evaluated == [("default", "val"), ("default_ft", "val"), (chosen, "test"), (chosen, "test_730x530")]
+    selection = json.loads((cache / "runs" / "selected.json").read_text())
+    assert selection["selected"] == chosen and selection["val"]["default"]["mAP"] == val_maps[0]
+    assert rec.selected_stage().name == chosen
+    assert f"selected the {chosen} stage" in capsys.readouterr().out
+
+
+def test_publish_needs_a_selection(tmp_path, capsys):
+    assert main(["--cache", str(tmp_path), "--steps", "publish", "--model-out", str(tmp_path / "m.safetensors"),
+                 "--results-out", str(tmp_path / "r")]) == 2
+    assert "no model selection yet" in capsys.readouterr().err
 
 
 def test_a_split_folder_without_its_json_is_refused(tmp_path):
@@ -114,8 +150,10 @@ def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
     from perspectivenet_core.engine.checkpoint import load_checkpoint, read_metadata
 
     load_checkpoint(pub / "default.safetensors")
-    for split, _ in EVALS:
+    for split in ("val",) + tuple(split for split, _ in EVALS):
         assert "main" in json.loads((pub / "results" / split / "report.json").read_text())
+    assert json.loads((pub / "results" / "selected.json").read_text())["selected"] in ("default", "default_ft")
+    assert (pub / "results" / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     capsys.readouterr()
     assert main(argv) == 0  # rerun: data kept, training already at its end
     assert capsys.readouterr().out.count("exists; kept") == len(SPLITS)
