@@ -51,11 +51,14 @@ def read_stages(log_paths: Sequence[str | Path]) -> tuple[list[dict], list[dict]
     return train, val, starts
 
 
-def plot_curves(log_path: str | Path | Sequence[str | Path], out_png: str | Path) -> Path:
+def plot_curves(log_path: str | Path | Sequence[str | Path], out_png: str | Path,
+                val_points: Sequence[dict] = ()) -> Path:
     """Draw total and per-term training losses (log scale), validation metrics and the learning rate.
 
     ``log_path`` may be a list of the logs of consecutive runs (:func:`read_stages`); a dotted
-    vertical line marks where each later run starts.
+    vertical line marks where each later run starts. ``val_points`` are extra validation
+    records (``{"iter": …, "<metric>": …}``, iterations of the joined history), e.g. each
+    run's final evaluation, drawn with the logged ones.
     """
     import matplotlib
 
@@ -64,6 +67,7 @@ def plot_curves(log_path: str | Path | Sequence[str | Path], out_png: str | Path
 
     paths = [log_path] if isinstance(log_path, (str, Path)) else list(log_path)
     train, val, starts = read_stages(paths)
+    val = sorted(val + [dict(r) for r in val_points], key=lambda r: r["iter"])
     fig, (ax_loss, ax_val) = plt.subplots(1, 2, figsize=(14, 6.5))
     for ax in (ax_loss, ax_val):
         for n, start in enumerate(starts):
@@ -103,7 +107,8 @@ def plot_curves(log_path: str | Path | Sequence[str | Path], out_png: str | Path
             ax_ap.set_ylim(0, 1)
             ax_ap.set_ylabel("AP (dotted)")
             ax_ap.legend(fontsize=7, loc="lower right")
-        ax_val.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4)
+        if losses:
+            ax_val.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4)
     else:
         ax_val.text(0.5, 0.5, "no validation runs", ha="center", va="center", transform=ax_val.transAxes)
     ax_val.set_xlabel("iteration")

@@ -272,13 +272,23 @@ class Recipe:
                 raise FileNotFoundError(f"{model}: no final model to publish")
             export_shipped(model, self.model_out, max_mb=self.max_model_mb)
             self._say(f"publish: {self.model_out} is {self.model_out.stat().st_size / 2**20:.1f} MB")
-        logs = [self.stage_dir(st) / "log.jsonl" for st in self.stages[:self.stages.index(stage) + 1]]
+        stages = self.stages[:self.stages.index(stage) + 1]
+        logs = [self.stage_dir(st) / "log.jsonl" for st in stages]
         self._say(f"publish: curves of {', '.join(str(p) for p in logs)} -> {self.results_out / 'curves.png'}")
         if not self.dry_run:
-            from .curves import plot_curves
+            from .curves import plot_curves, read_log
 
             self.results_out.mkdir(parents=True, exist_ok=True)
-            plot_curves([p for p in logs if p.is_file()], self.results_out / "curves.png")
+            present = [(st, p) for st, p in zip(stages, logs) if p.is_file()]
+            # Each stage's validation mAP (the model selection) at its last iteration of the joined history.
+            val = json.loads(self.selection_file.read_text())["val"] if self.selection_file.is_file() else {}
+            end, points = 0, []
+            for st, path in present:
+                end += max((r["iter"] for r in read_log(path)[0]), default=0)
+                if st.name in val:
+                    points.append({"iter": end, "val_mAP@0.15": val[st.name]["mAP"],
+                                   "val_mAP_all@0.15": val[st.name]["mAP_all"]})
+            plot_curves([p for _, p in present], self.results_out / "curves.png", val_points=points)
         for src, dst in copies:
             if not self.dry_run and not src.is_file():
                 self._say(f"publish: {src} missing; skipped")

@@ -36,3 +36,23 @@ def test_a_bad_log_line_names_the_file_and_line(tmp_path):
     bad.write_text('{"iter": 1, "lr": 1, "loss": 1}\nnot json\n')
     with pytest.raises(ValueError, match=r"bad.jsonl:2"):
         read_stages([_write_log(tmp_path / "a.jsonl", [1]), bad])
+
+
+def test_extra_validation_points_join_the_plot(tmp_path, monkeypatch):
+    """The recipe draws each stage's final validation mAP; without a logged validation run the panel
+    would say 'no validation runs'."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    drawn, original = [], Figure.savefig
+
+    def keep(self, *args, **kwargs):
+        drawn.append([line.get_ydata().tolist() for ax in self.axes for line in ax.get_lines()])
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    plot_curves([_write_log(tmp_path / "a.jsonl", range(1, 31))], tmp_path / "v.png",
+                val_points=[{"iter": 30, "val_mAP@0.15": 0.25}])
+    assert [0.25] in drawn[0]
