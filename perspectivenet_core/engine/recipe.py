@@ -276,18 +276,16 @@ class Recipe:
         logs = [self.stage_dir(st) / "log.jsonl" for st in stages]
         self._say(f"publish: curves of {', '.join(str(p) for p in logs)} -> {self.results_out / 'curves.png'}")
         if not self.dry_run:
-            from .curves import plot_curves, read_log
+            from .curves import plot_curves, read_stages
 
             self.results_out.mkdir(parents=True, exist_ok=True)
             present = [(st, p) for st, p in zip(stages, logs) if p.is_file()]
             # Each stage's validation mAP (the model selection) at its last iteration of the joined history.
             val = json.loads(self.selection_file.read_text())["val"] if self.selection_file.is_file() else {}
-            end, points = 0, []
-            for st, path in present:
-                end += max((r["iter"] for r in read_log(path)[0]), default=0)
-                if st.name in val:
-                    points.append({"iter": end, "val_mAP@0.15": val[st.name]["mAP"],
-                                   "val_mAP_all@0.15": val[st.name]["mAP_all"]})
+            train, _, starts = read_stages([p for _, p in present])
+            ends = starts + [train[-1]["iter"] if train else 0]
+            points = [{"iter": end, "val_mAP@0.15": val[st.name]["mAP"], "val_mAP_all@0.15": val[st.name]["mAP_all"]}
+                      for (st, _), end in zip(present, ends) if st.name in val]
             plot_curves([p for _, p in present], self.results_out / "curves.png", val_points=points)
         for src, dst in copies:
             if not self.dry_run and not src.is_file():
