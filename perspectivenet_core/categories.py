@@ -32,6 +32,28 @@ MAIN_CLASSES: tuple[str, ...] = ("bed", "chair", "sofa", "table", "desk", "toile
 MERGED_CLASSES: dict[str, tuple[str, ...]] = {"bin": ("recycle_bin", "garbage_bin")}
 
 
+#: Order of symmetry about the vertical of each class's shape (geometry.symmetry): 2 = the same
+#: after a half turn (rectangular tables, boxes, pillows), 4 = after a quarter turn (square or
+#: round footprints: lamps, stools, bins). Every other class has a front (1). SynthRooms draws
+#: these objects' yaw over the full circle, so their labelled yaw is arbitrary modulo the turn.
+SYMMETRY_TURNS: dict[str, int] = {
+    "table": 2, "coffee_table": 2, "endtable": 2, "box": 2, "pillow": 2,
+    "lamp": 4, "stool": 4, "recycle_bin": 4, "garbage_bin": 4,
+}
+
+
+def symmetry_turns() -> np.ndarray:
+    """Order of symmetry (1, 2 or 4) per class id, in :data:`CLASSES` order: np.ndarray[30] int64."""
+    return np.array([SYMMETRY_TURNS.get(name, 1) for name in CLASSES], dtype=np.int64)
+
+
+def class_turns(name: str) -> int:
+    """Order of symmetry of a class name, merged names (``bin``) included (1 if not symmetric)."""
+    members = MERGED_CLASSES.get(name, (name,))
+    turns = {SYMMETRY_TURNS.get(m, 1) for m in members}
+    return min(turns)
+
+
 def typical_extents() -> np.ndarray:
     """Typical full extents ``(dx, dy, dz)`` in metres per class id.
 

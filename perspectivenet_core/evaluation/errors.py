@@ -10,6 +10,11 @@ Convention::
     size error        |d̂ − d| per axis (dx, dy, dz) (m) and |d̂ − d| / d (relative)
     yaw error         |wrap(ŷ − y)| in [0°, 180°] (modulo 2π) and min(e, 180° − e)
                       (modulo π, for objects symmetric under a half turn)
+    symmetry-aware    ``pp_px_sym`` / ``yaw_deg_sym``: the same against the GT's equivalent
+                      labelling nearest to the prediction (geometry.symmetry; the class's
+                      order of symmetry, categories.SYMMETRY_TURNS); the fixed-order figures
+                      are the paper's and stay comparable with it
+    relative PP error the pair's perspective-point error / its GT 2D box diagonal (``pp_rel_diag``)
     pitch / roll      |wrap(p̂ − p)| in degrees, once per image that has a prediction
 
 Boxes are compared in the ground truth's level frame (see predictions.py).
@@ -18,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import wrap_angle
+from ..geometry import best_relabelled_points, symmetric_yaw_error, wrap_angle
 
 #: Bin edges (px) of the perspective-point error histogram; the last bin collects the rest.
 PP_HIST_EDGES = np.concatenate([np.arange(0.0, 50.0, 2.0), [50.0, np.inf]])
@@ -86,20 +91,32 @@ def _stats(x: np.ndarray) -> dict[str, float | None]:
 
 
 def summarize_matches(pred_points: np.ndarray, gt_points: np.ndarray, pred_boxes: np.ndarray,
-                      gt_boxes: np.ndarray) -> dict:
+                      gt_boxes: np.ndarray, turns: np.ndarray | None = None,
+                      gt_boxes2d: np.ndarray | None = None) -> dict:
     """Perspective-point and 3D attribute error figures of N matched pairs.
+
+    ``turns`` (np.ndarray[N] of 1, 2, 4; default all 1) gives each pair's order of symmetry for
+    the symmetry-aware figures; ``gt_boxes2d`` (np.ndarray[N, 4]) the diagonals of ``pp_rel_diag``.
 
     Returns:
         dict: ``n_pairs``; ``pp_px`` {mean, median} of the per-pair mean distance,
         ``pp_px_per_point`` (9 means, ``[centre, a … h]``), ``pp_px_coord_mae`` (mean
         absolute error per coordinate); ``pp_hist`` {edges, counts} of per-pair errors;
         and {mean, median} of each attribute error (``size_*`` averaged over the 3 axes,
-        plus ``size_m_per_axis`` means of dx, dy, dz).
+        plus ``size_m_per_axis`` means of dx, dy, dz); ``pp_px_sym``, ``yaw_deg_sym`` (symmetry-aware)
+        and ``pp_rel_diag`` {mean, median}.
     """
     n = len(gt_boxes)
-    pts = perspective_point_errors(pred_points.reshape(n, 9, 2), gt_points.reshape(n, 9, 2))
-    box = box_errors(pred_boxes.reshape(n, 7), gt_boxes.reshape(n, 7))
+    pred_points, gt_points = pred_points.reshape(n, 9, 2), gt_points.reshape(n, 9, 2)
+    pred_boxes, gt_boxes = pred_boxes.reshape(n, 7), gt_boxes.reshape(n, 7)
+    turns = np.ones(n, dtype=np.int64) if turns is None else np.asarray(turns, dtype=np.int64).reshape(n)
+    pts = perspective_point_errors(pred_points, gt_points)
+    box = box_errors(pred_boxes, gt_boxes)
     per_pair = pts.mean(1)
+    sym_points = best_relabelled_points(pred_points, gt_points, turns.astype(np.float64)) if n \
+        else gt_points
+    yaw_sym = np.degrees(symmetric_yaw_error(pred_boxes[:, 6], gt_boxes[:, 6], turns.astype(np.float64))) if n \
+        else np.zeros(0)
     counts, _ = np.histogram(per_pair, bins=PP_HIST_EDGES)
     out: dict = {
         "n_pairs": int(n),
@@ -111,6 +128,12 @@ def summarize_matches(pred_points: np.ndarray, gt_points: np.ndarray, pred_boxes
     }
     for key, value in box.items():
         out[key] = _stats(value.mean(1) if value.ndim == 2 else value)
+    out["pp_px_sym"] = _stats(perspective_point_errors(pred_points, sym_points).mean(1))
+    out["yaw_deg_sym"] = _stats(yaw_sym)
+    if gt_boxes2d is not None:
+        b = np.asarray(gt_boxes2d, dtype=np.float64).reshape(n, 4)
+        diag = np.maximum(np.hypot(b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]), 1e-9)
+        out["pp_rel_diag"] = _stats(per_pair / diag)
     out["size_m_per_axis"] = box["size_m"].mean(0).tolist() if n else None
     return out
 

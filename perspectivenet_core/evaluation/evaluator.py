@@ -28,7 +28,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..categories import MAIN_CLASSES, MERGED_CLASSES
+from ..categories import MAIN_CLASSES, MERGED_CLASSES, class_turns
 from ..data.records import ImageRecord
 from ..geometry import level_to_camera
 from .ap import coco_ap, pr_curve, voc_ap
@@ -202,7 +202,9 @@ def evaluate(gt_records: Sequence[ImageRecord], predictions: Any, config: EvalCo
             (d,) = np.nonzero(m.tp[row])
             if len(d):
                 g = m.gt_index[row, d]
-                pairs[kind].append((pr.points[d], gt["points"][g], pr.boxes3d[d], gt["boxes3d"][g]))
+                turns = np.array([class_turns(c) for c in np.asarray(gt_cls, dtype=object)[g]], dtype=np.int64)
+                pairs[kind].append((pr.points[d], gt["points"][g], pr.boxes3d[d], gt["boxes3d"][g], turns,
+                                    gt["boxes2d"][g]))
     R = len(rows)
     det_class = np.concatenate([p[0] for p in det_parts]) if det_parts else np.zeros(0, dtype=object)
     acc = _Accumulator(
@@ -290,7 +292,8 @@ def _omni3d(cfg: EvalConfig, index: dict[str, list[int]], acc: _Accumulator, cla
 
 def _pairs_summary(pairs: list) -> dict:
     if not pairs:
-        empty = np.zeros((0, 9, 2)), np.zeros((0, 9, 2)), np.zeros((0, 7)), np.zeros((0, 7))
+        empty = (np.zeros((0, 9, 2)), np.zeros((0, 9, 2)), np.zeros((0, 7)), np.zeros((0, 7)),
+                 np.zeros(0, dtype=np.int64), np.zeros((0, 4)))
         return summarize_matches(*empty)
     return summarize_matches(*(np.concatenate(x) for x in zip(*pairs)))
 
@@ -315,6 +318,8 @@ def protocol_text(cfg: EvalConfig) -> list[str]:
         "it are ignored. Omni3D AP2D: the same over 2D IoU 0.5:0.95.",
         f"Errors: over true positives of the 2D IoU >= {cfg.iou2d_threshold:g} matching (also given for the 3D "
         f"IoU >= {cfg.iou_threshold:g} matching). Perspective-point error = mean Euclidean pixel distance over "
-        "the 9 points, averaged over pairs. Yaw error modulo 2pi (and modulo pi). Boxes are compared in the "
+        "the 9 points, averaged over pairs; the symmetry-aware figures (pp_px_sym, yaw_deg_sym) compare with the "
+        "GT's equivalent labelling nearest to the prediction (categories.SYMMETRY_TURNS). Yaw error modulo 2pi "
+        "(and modulo pi). Boxes are compared in the "
         "ground truth's level frame.",
     ]

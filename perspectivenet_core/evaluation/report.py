@@ -81,11 +81,13 @@ def markdown(report: dict, method: str = "PerspectiveNet (ours)") -> str:
     rows = []
     for key, e in report["errors"].items():
         rows.append([key, str(e["n_pairs"]), _num(e["pp_px"]["mean"], ".2f"), _num(e["pp_px"]["median"], ".2f"),
+                     _num(e.get("pp_px_sym", {}).get("mean"), ".2f"), _num(e.get("pp_rel_diag", {}).get("mean"), ".3f"),
                      _num(e["center_m"]["mean"]), _num(e["distance_m"]["mean"]), _num(e["distance_rel"]["mean"]),
                      _num(e["size_m"]["mean"]), _num(e["size_rel"]["mean"]), _num(e["yaw_deg"]["mean"], ".2f"),
-                     _num(e["yaw_sym_deg"]["mean"], ".2f")])
-    lines += _table(["matching", "pairs", "PP px (mean)", "PP px (median)", "centre m", "distance m",
-                     "distance rel", "size m", "size rel", "yaw °", "yaw mod π °"], rows)
+                     _num(e["yaw_sym_deg"]["mean"], ".2f"), _num(e.get("yaw_deg_sym", {}).get("mean"), ".2f")])
+    lines += _table(["matching", "pairs", "PP px (mean)", "PP px (median)", "PP px sym.-aware", "PP / diag",
+                     "centre m", "distance m", "distance rel", "size m", "size rel", "yaw °", "yaw mod π °",
+                     "yaw sym.-aware °"], rows)
     cam = report["camera"]
     if cam["n_images"]:
         lines += ["", f"Camera ({cam['n_images']} images with a predicted pitch/roll): pitch error "

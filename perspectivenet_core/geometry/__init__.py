@@ -21,6 +21,7 @@ from .frames import (
     pitch_roll_from_gravity, quaternion_to_matrix, quaternion_to_yaw_pitch_roll, rot_x, rot_y, rot_z,
     yaw_pitch_roll_from_matrix, yaw_to_quaternion,
 )
+from .symmetry import MAX_TURNS, best_relabelled_points, relabel_points, relabellings, symmetric_yaw_error
 from .omni3d import OMNI3D_CORNER_INDEX, NotGravityAlignedError, box3d_to_omni3d, omni3d_to_box3d
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -40,10 +40,12 @@ def cases(degenerate: bool = False) -> dict[str, tuple]:
     uv = pts[:, 0]
     distance = np.linalg.norm(boxes[:, :3], axis=-1)
     p3 = boxes[:, :3]
+    turns = np.array([1.0, 2.0, 4.0])  # one object of each order of symmetry
     sx, sy = (np.array(1.0), np.array(1.0)) if degenerate else (np.array(0.5), np.array(1.7))
     return {
         "R_cl": (angles, angles[::-1]),  # a negative-stride view on purpose
         "backproject": (uv, distance, K, pitch, roll),
+        "best_relabelled_points": (pts + 1.5, pts, turns),
         "box3d_to_omni3d": (boxes, pitch, roll),
         "box_corners": (boxes,),
         "box_points": (boxes,),
@@ -69,8 +71,11 @@ def cases(degenerate: bool = False) -> dict[str, tuple]:
         "rot_x": (angles,),
         "rot_y": (angles,),
         "rot_z": (angles,),
+        "relabel_points": (pts, turns),
+        "relabellings": (boxes, pts, turns),
         "scale_intrinsics": (K, sx, sy),
         "scale_points": (pts, sx, sy),
+        "symmetric_yaw_error": (angles, angles[::-1], turns),
         "wrap_angle": (angles + (0.0 if degenerate else 2 * math.pi),),
         "yaw_pitch_roll_from_matrix": (R,),
         "yaw_to_quaternion": (angles, pitch, roll),

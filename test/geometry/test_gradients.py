@@ -12,6 +12,9 @@ from perspectivenet_core import geometry as G
 
 #: Every public function is differentiable almost everywhere (wrap_angle jumps only at ±π).
 DIFFERENTIABLE = sorted(n for n in G.__all__ if inspect.isfunction(getattr(G, n)))
+#: Arguments that only select (orders of symmetry; the prediction that picks the nearest labelling).
+SELECTING_ARGS = {"relabellings": {2}, "relabel_points": {1}, "symmetric_yaw_error": {2},
+                  "best_relabelled_points": {0, 2}}
 
 
 def _leaves(args):
@@ -26,6 +29,8 @@ def test_gradients_are_finite(name, degenerate):
     outs = out if isinstance(out, tuple) else (out,)
     torch.stack([o.sum() for o in outs]).sum().backward()
     for i, leaf in enumerate(leaves):
+        if i in SELECTING_ARGS.get(name, ()):
+            continue
         assert leaf.grad is not None, f"{name}: argument {i} gets no gradient"
         assert torch.isfinite(leaf.grad).all(), f"{name}: non-finite gradient for argument {i}: {leaf.grad}"
 
