@@ -35,11 +35,11 @@ import torch
 from torch import Tensor
 
 from ..categories import CLASS_TO_ID, CLASSES, typical_extents
-from ..geometry import clip_boxes2d, flip_annotation, scale_intrinsics, scale_points
+from ..geometry import FLIP_POINT_ORDER, clip_boxes2d, flip_annotation, normalize_points, scale_intrinsics, scale_points
 from .omni3d_json import read_dataset
 from .records import ImageRecord
 
-__all__ = ["SceneDataset", "collate", "class_mean_sizes"]
+__all__ = ["SceneDataset", "collate", "class_mean_sizes", "template_centres"]
 
 #: Jittered boxes keep at least this width/height (pixels); otherwise the box is left unjittered.
 MIN_JITTERED_SIZE = 1.0
@@ -58,6 +58,9 @@ class SceneDataset(torch.utils.data.Dataset):
         root: folder of the image files (default: the JSON's folder).
         box_jitter: shift each 2D box side by up to this fraction of the box's
             width / height (uniform), clipped to the image.
+        photometric: probability of the image-only domain randomisation
+            (:func:`photometric_transform`: colour, blur, sensor noise, JPEG); the
+            annotations are untouched by it.
     """
 
     def __init__(
@@ -69,6 +72,7 @@ class SceneDataset(torch.utils.data.Dataset):
         seed: int = 0,
         root: str | Path | None = None,
         box_jitter: float = 0.0,
+        photometric: float = 0.0,
     ):
         if isinstance(records_or_json, (str, Path)):
             path = Path(records_or_json)
@@ -82,6 +86,8 @@ class SceneDataset(torch.utils.data.Dataset):
             raise ValueError(f"flip_prob must be in [0, 1]; got {flip_prob}")
         if not 0.0 <= box_jitter < 0.5:
             raise ValueError(f"box_jitter must be in [0, 0.5); got {box_jitter}")
+        if not 0.0 <= photometric <= 1.0:
+            raise ValueError(f"photometric must be a probability in [0, 1]; got {photometric}")
         if seed < 0:
             raise ValueError(f"seed must be ≥ 0; got {seed}")
         for rec in records:
@@ -91,6 +97,8 @@ class SceneDataset(torch.utils.data.Dataset):
         self.records = records
         self.root = root
         self.short_side, self.flip_prob, self.seed, self.box_jitter = short_side, flip_prob, seed, box_jitter
+        self.photometric = photometric
+        self._photometric = photometric_transform() if photometric > 0 else None
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -136,8 +144,12 @@ class SceneDataset(torch.utils.data.Dataset):
             "visibility": torch.tensor([float(o.visibility) for o in rec.objects], dtype=torch.float32),
             "image_id": torch.tensor(int(rec.image_id), dtype=torch.int64),
         }
-        tensor = torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))).float().div_(255.0)
-        return tensor, target
+        chw = torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1)))
+        if self._photometric is not None and rng.random() < self.photometric:
+            with torch.random.fork_rng(devices=[]):  # the draws follow (seed, epoch, index), as the rest
+                torch.manual_seed(int(rng.integers(2**62)))
+                chw = self._photometric(chw)
+        return chw.float().div_(255.0), target
 
 
 def _resize(image: np.ndarray, K: np.ndarray, boxes: np.ndarray, points: np.ndarray, short_side: int):
@@ -188,3 +200,91 @@ def class_mean_sizes(records: Sequence[ImageRecord]) -> np.ndarray:
     seen = counts > 0
     means[seen] = sums[seen] / counts[seen, None]
     return means
+
+
+#: k-means of :func:`template_centres`: iterations, tolerance and restarts (cv2.kmeans).
+KMEANS_ITERS, KMEANS_EPS, KMEANS_ATTEMPTS = 50, 1e-4, 3
+
+
+def template_centres(records: Sequence[ImageRecord], num_templates: int,
+                     value_range: tuple[float, float] = (0.0, 1.0), seed: int = 0) -> np.ndarray:
+    """Per-class k-means centres of the GT perspective-point sets in their extended boxes.
+
+    Each non-ignored object's 9 points, normalised in the extended box of its 2D box
+    (``geometry.normalize_points``) and clipped to ``value_range``, is one 18-vector; the
+    ``num_templates`` centres of each class (``cv2.kmeans``) initialise that class's templates.
+    The flip augmentation is included (each set is used as it is and mirrored), so the centres
+    cover both mirror images of a view.
+
+    Returns:
+        np.ndarray[C, K, 9, 2] in :data:`CLASSES` order; a class with fewer than K objects
+        repeats what it has, one with none gets the mean of all objects.
+    """
+    per_class: list[list[np.ndarray]] = [[] for _ in CLASSES]
+    for rec in records:
+        for o in rec.objects:
+            pts = np.asarray(o.points, dtype=np.float64).reshape(9, 2)
+            if o.ignore or not np.isfinite(pts).all():
+                continue
+            box = np.asarray(o.box2d, dtype=np.float64).reshape(1, 4)
+            if (box[0, 2:] <= box[0, :2]).any():
+                continue
+            norm = np.clip(normalize_points(pts[None], box)[0], *value_range)
+            mirrored = norm.copy()
+            mirrored[:, 0] = 1.0 - mirrored[:, 0]  # u → W − 1 − u flips the extended box too
+            mirrored = mirrored[list(FLIP_POINT_ORDER)]  # corner names swap as under flip_perspective_points
+            per_class[CLASS_TO_ID[o.category]] += [norm, mirrored]
+    everything = [p for sets in per_class for p in sets]
+    fallback = np.mean(everything, 0) if everything else np.full((9, 2), 0.5)
+    out = np.empty((len(CLASSES), num_templates, 9, 2))
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, KMEANS_ITERS, KMEANS_EPS)
+    cv2.setRNGSeed(seed)
+    for c, sets in enumerate(per_class):
+        if len(sets) < num_templates:
+            base = sets or [fallback]
+            out[c] = [base[k % len(base)] for k in range(num_templates)]
+            continue
+        data = np.stack(sets).reshape(len(sets), 18).astype(np.float32)
+        _, _, centres = cv2.kmeans(data, num_templates, None, criteria, KMEANS_ATTEMPTS, cv2.KMEANS_PP_CENTERS)
+        out[c] = centres.reshape(num_templates, 9, 2)
+    return out
+
+
+def photometric_transform() -> torch.nn.Module:
+    """Domain randomisation of a uint8 ``Tensor[3, H, W]`` image: each part with probability ½.
+
+    torchvision v2 transforms: colour (brightness, contrast, saturation ±40 %, hue ±0.05),
+    Gaussian blur (σ 0.1–1.5 px), sensor noise (σ 0.03); and OpenCV's JPEG at quality 30–95. SynthRooms'
+    renderer is clean; real cameras blur, add noise and compress.
+    """
+    from torchvision.transforms import v2
+
+    half = lambda t: v2.RandomApply([t], p=0.5)  # noqa: E731
+    return v2.Compose([
+        half(v2.ColorJitter(brightness=0.4, contrast=0.4, saturation=0.4, hue=0.05)),
+        half(v2.GaussianBlur(kernel_size=5, sigma=(0.1, 1.5))),
+        half(v2.Compose([v2.ToDtype(torch.float32, scale=True), v2.GaussianNoise(sigma=0.03),
+                         v2.ToDtype(torch.uint8, scale=True)])),
+        half(JpegRoundTrip(quality=(30, 95))),
+    ])
+
+
+class JpegRoundTrip(torch.nn.Module):
+    """JPEG compression artefacts: encode and decode a uint8 ``Tensor[3, H, W]`` with OpenCV.
+
+    The quality is drawn uniformly from ``quality`` with torch's generator (as the torchvision
+    transforms around it, whose JPEG codec is deprecated).
+    """
+
+    def __init__(self, quality: tuple[int, int]) -> None:
+        super().__init__()
+        self.quality = quality
+
+    def forward(self, image: Tensor) -> Tensor:
+        q = int(torch.randint(self.quality[0], self.quality[1] + 1, ()).item())
+        ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(image.permute(1, 2, 0).numpy()[:, :, ::-1]),
+                               [cv2.IMWRITE_JPEG_QUALITY, q])
+        if not ok:
+            raise RuntimeError(f"OpenCV could not JPEG-encode an image of shape {tuple(image.shape)}")
+        decoded = cv2.imdecode(buf, cv2.IMREAD_COLOR)[:, :, ::-1]
+        return torch.from_numpy(np.ascontiguousarray(decoded.transpose(2, 0, 1)))

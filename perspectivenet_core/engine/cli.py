@@ -72,7 +72,7 @@ def resolve_config(args: argparse.Namespace) -> TrainConfig:
 def build_trainer(cfg: TrainConfig, data: Path, out: Path, *, device: torch.device, val: Path | None = None,
                   info: DistInfo = DistInfo(), progress: bool = True) -> Trainer:
     """Data set, class mean sizes, model (seeded: the same on every process) and Trainer, as the CLI does."""
-    from ..data.dataset import SceneDataset, class_mean_sizes
+    from ..data.dataset import SceneDataset, class_mean_sizes, template_centres
     from ..data.omni3d_json import read_dataset
     from ..model.perspectivenet import build_model
     from .hooks import combine_hooks, detection_metrics_hook, validation_loss_hook
@@ -83,9 +83,15 @@ def build_trainer(cfg: TrainConfig, data: Path, out: Path, *, device: torch.devi
     records = read_dataset(data)
     sizes = torch.as_tensor(class_mean_sizes(records), dtype=torch.float32)
     train_set = SceneDataset(records, short_side=cfg.short_side, flip_prob=cfg.flip_prob,
-                             box_jitter=cfg.box_jitter, seed=cfg.seed, root=data.parent)
+                             box_jitter=cfg.box_jitter, photometric=cfg.photometric, seed=cfg.seed,
+                             root=data.parent)
     torch.manual_seed(cfg.seed)  # same initial weights on every process and every rerun
-    model = build_model(cfg.model, sizes).to(device)
+    model = build_model(cfg.model, sizes)
+    if cfg.model.template_init == "data" and model.roi_heads.pp_predictor is not None:
+        # (a resume or --init-from replaces these weights; a new run starts from the data's modes)
+        centres = template_centres(records, cfg.model.num_templates, cfg.model.template_range, seed=cfg.seed)
+        model.roi_heads.pp_predictor.init_templates(torch.as_tensor(centres, dtype=torch.float32))
+    model = model.to(device)
     hook = None
     if val is not None:
         val_records = read_dataset(val)

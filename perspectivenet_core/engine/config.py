@@ -20,7 +20,7 @@ from typing import Any
 
 from ..model.config import ModelConfig
 
-PRESETS = ("paper", "compact", "tiny")
+PRESETS = ("paper", "compact", "lite", "tiny")
 OPTIMIZERS = ("sgd", "adamw")
 
 
@@ -33,6 +33,7 @@ class TrainConfig:
     short_side: int | None = None  # SceneDataset resize of the shorter image side (None: as stored)
     flip_prob: float = 0.5  # probability of the 3D-consistent horizontal flip per sample
     box_jitter: float = 0.0  # random shift of the 2D boxes, as a fraction of their size
+    photometric: float = 0.0  # probability of the image-only domain randomisation (colour, blur, noise, JPEG)
     batch_size: int = 4  # GLOBAL batch: images per optimizer step over all processes
     images_per_forward: int | None = None  # forward chunk per process (gradient accumulation); None: all at once
     num_workers: int = 0  # DataLoader workers per process
@@ -98,6 +99,20 @@ class TrainConfig:
         return cls(model=ModelConfig.compact(), short_side=None, flip_prob=0.5, box_jitter=0.05, batch_size=4,
                    optimizer="adamw", lr=1e-3, max_iters=3000, lr_steps=(2250, 2700), warmup_iters=200, grad_clip_norm=10.0,
                    checkpoint_every=250, eval_every=1000, log_every=1)
+
+    @classmethod
+    def lite(cls) -> TrainConfig:
+        """The default model's network (ImageNet-pretrained EfficientNet-Lite0) on the compact schedule at 320×240.
+
+        The consistency losses join at 40 % of the run rather than after the second decay: the
+        paper's "after the second decay" is 5,000 of 40,000 iterations at lr/100; on a schedule
+        25× shorter that left L_p and L_proj ~900 steps at lr ≤ 1e-5 (issue #11), so they act here
+        over the same share of the run as L_pp has trained alone before them.
+        """
+        return cls(model=ModelConfig.lite(), short_side=240, flip_prob=0.5, box_jitter=0.05, photometric=0.8,
+                   batch_size=4,
+                   optimizer="adamw", lr=1e-3, max_iters=3000, lr_steps=(2250, 2700), warmup_iters=100,
+                   grad_clip_norm=10.0, consistency_from=1200, checkpoint_every=50, eval_every=0, log_every=1)
 
     @classmethod
     def tiny(cls) -> TrainConfig:

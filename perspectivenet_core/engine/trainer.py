@@ -248,6 +248,8 @@ class Trainer:
         logged = dict(zip(names, values))
         ids = [int(t["image_id"]) if "image_id" in t else -1 for _, t, _ in batch]
         logged = {"loss": sum(values), **logged, "image_ids": all_gather_ints(ids, self.info, self.device)}
+        # Non-loss figures of the last forward (e.g. the template mixture's entropy), this process's.
+        logged.update(getattr(getattr(self.model, "roi_heads", None), "last_stats", {}))
         if not all(math.isfinite(v) for v in values):
             raise FloatingPointError(f"non-finite loss at iteration {iteration}: {logged}")
         if cfg.grad_clip_norm is not None:

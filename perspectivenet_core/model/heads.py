@@ -21,25 +21,54 @@ from ..geometry import NUM_PERSPECTIVE_POINTS as P
 class TemplatePredictor(nn.Module):
     """Perspective points as a per-class mixture of K templates: ``P̂_c = Σ_k w_ck · T_ck``.
 
-    Templates ``T`` (C×K×9×2) pass a sigmoid, coefficients ``w`` (C×K) a softmax over k.
+    Templates ``T`` (C×K×9×2) pass a sigmoid scaled to ``value_range`` (the paper's is (0, 1),
+    the extended box itself; a wider range reaches GT points outside it), coefficients ``w``
+    (C×K) a softmax over k.
 
     Args:
-        in_channels (int): feature width; num_classes (int): C; num_templates (int): K.
+        in_channels (int): feature width; num_classes (int): C; num_templates (int): K;
+        value_range ((float, float)): template output range in extended-RoI coordinates.
     Forward:
-        x (Tensor[N, in_channels]) → Tensor[N, C, 9, 2] points in [0, 1] extended-RoI coordinates.
+        x (Tensor[N, in_channels]) → Tensor[N, C, 9, 2] points in extended-RoI coordinates.
     """
 
-    def __init__(self, in_channels: int, num_classes: int, num_templates: int) -> None:
+    def __init__(self, in_channels: int, num_classes: int, num_templates: int,
+                 value_range: tuple[float, float] = (0.0, 1.0)) -> None:
         super().__init__()
         self.num_classes, self.num_templates = num_classes, num_templates
+        self.lo, self.span = float(value_range[0]), float(value_range[1] - value_range[0])
         self.templates = nn.Linear(in_channels, num_classes * num_templates * P * 2)
         self.coefficients = nn.Linear(in_channels, num_classes * num_templates)
 
-    def forward(self, x: Tensor) -> Tensor:
+    def mixture(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        """(templates Tensor[N, C, K, 9, 2], weights Tensor[N, C, K])."""
         C, K = self.num_classes, self.num_templates
-        t = torch.sigmoid(self.templates(x)).view(-1, C, K, P, 2)
-        w = F.softmax(self.coefficients(x).view(-1, C, K), dim=-1)
+        t = self.lo + self.span * torch.sigmoid(self.templates(x)).view(-1, C, K, P, 2)
+        return t, F.softmax(self.coefficients(x).view(-1, C, K), dim=-1)
+
+    def forward(self, x: Tensor) -> Tensor:
+        t, w = self.mixture(x)
         return torch.einsum("nck,nckpd->ncpd", w, t)
+
+    @torch.no_grad()
+    def init_templates(self, centres: Tensor) -> None:
+        """Start each template at a data centre: bias = logit of ``centres`` (Tensor[C, K, 9, 2]).
+
+        With the small initial weights the templates then start near the per-class modes of
+        the GT point sets (``data.dataset.template_centres``) instead of all at the box centre.
+        """
+        C, K = self.num_classes, self.num_templates
+        if tuple(centres.shape) != (C, K, P, 2):
+            raise ValueError(f"template centres must have shape ({C}, {K}, {P}, 2); got {tuple(centres.shape)}")
+        u = ((centres.to(self.templates.bias) - self.lo) / self.span).clamp(1e-3, 1 - 1e-3)
+        self.templates.bias.copy_(torch.logit(u).reshape(-1))
+
+
+def mixture_entropy(weights: Tensor) -> Tensor:
+    """Mean entropy (nats) of mixture weights Tensor[N, K] (0 for one-hot, ln K for uniform)."""
+    if weights.shape[0] == 0:
+        return weights.new_zeros(())
+    return -(weights * weights.clamp_min(1e-12).log()).sum(-1).mean()
 
 
 class HeatmapBranch(nn.Module):

@@ -16,7 +16,7 @@ from torchvision.models.detection.rpn import RegionProposalNetwork, RPNHead
 from torchvision.models.detection.transform import GeneralizedRCNNTransform
 from torchvision.ops import MultiScaleRoIAlign, box_iou
 
-from ..categories import typical_extents
+from ..categories import CLASSES, symmetry_turns, typical_extents
 from ..geometry import scale_intrinsics, scale_points
 from . import losses as L
 from .backbone import build_backbone
@@ -230,7 +230,7 @@ def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None, *,
         score_thresh=cfg.box_score_thresh, nms_thresh=cfg.box_nms_thresh,
         detections_per_img=cfg.box_detections_per_img,
         pp_head=TwoMLPHead(ch * S * S, D) if template else None,
-        pp_predictor=TemplatePredictor(D, C, cfg.num_templates) if template else None,
+        pp_predictor=TemplatePredictor(D, C, cfg.num_templates, cfg.template_range) if template else None,
         heatmap_roi_pool=MultiScaleRoIAlign(names, cfg.heatmap_roi_size, cfg.sampling_ratio) if heatmap else None,
         heatmap_branch=HeatmapBranch(ch, cfg.heatmap_conv_dims, D) if heatmap else None,
         box3d_head=TwoMLPHead(ch * S * S, D),
@@ -239,7 +239,8 @@ def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None, *,
         distance_coder=BinResidualCoder(*cfg.distance_range, cfg.distance_bins),
         yaw_coder=BinResidualCoder(-torch.pi, torch.pi, cfg.yaw_bins, periodic=True),
         weights=cfg.loss,
-        switches=LossSwitches(use_pp_loss=cfg.use_pp_loss, use_consistency_loss=cfg.use_consistency_loss),
+        switches=LossSwitches(use_pp_loss=cfg.use_pp_loss, use_consistency_loss=cfg.use_consistency_loss,
+                              symmetry_turns=_symmetry_turns(cfg) if cfg.symmetry_aware else None),
     )
     transform = ResizeTransform(cfg.min_size, cfg.max_size, list(cfg.image_mean), list(cfg.image_std))
     return PerspectiveNet(
@@ -248,3 +249,10 @@ def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None, *,
         class_mean_sizes=class_mean_sizes, pitch_coder=BinResidualCoder(*cfg.pitch_range, cfg.pitch_bins),
         roll_coder=BinResidualCoder(*cfg.roll_range, cfg.roll_bins), camera_weight=cfg.loss.cam,
     )
+
+
+def _symmetry_turns(cfg: ModelConfig) -> Tensor:
+    """Per-class order of symmetry (categories.SYMMETRY_TURNS); 1 for every class of a non-standard class list."""
+    if cfg.num_classes != len(CLASSES):
+        return torch.ones(cfg.num_classes, dtype=torch.int64)
+    return torch.as_tensor(symmetry_turns())

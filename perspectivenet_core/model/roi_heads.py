@@ -23,11 +23,14 @@ from torch import Tensor, nn
 from torchvision.models.detection.roi_heads import RoIHeads, fastrcnn_loss, keypointrcnn_loss
 from torchvision.ops import MultiScaleRoIAlign
 
-from ..geometry import backproject, denormalize_points, normalize_points, perspective_points
+import torch.nn.functional as F
+
+from ..geometry import MAX_TURNS, backproject, box_corners, denormalize_points, normalize_points, perspective_points
+from ..geometry import relabellings
 from . import losses as L
 from .coder import BinResidualCoder, decode_size, encode_size
 from .config import LossConfig
-from .heads import Box3dPredictor, Fusion, HeatmapBranch, TemplatePredictor
+from .heads import Box3dPredictor, Fusion, HeatmapBranch, TemplatePredictor, mixture_entropy
 
 #: Decoded distances are kept at least this far from the camera centre (metres).
 MIN_DISTANCE = 0.05
@@ -39,6 +42,7 @@ class LossSwitches:
 
     use_pp_loss: bool  # L_pp
     use_consistency_loss: bool  # L_p and L_proj (once enabled by set_consistency_losses)
+    symmetry_turns: Tensor | None = None  # (C,) order of symmetry per class: the 3D-side targets take the best labelling; None: fixed order
 
 
 class PerspectiveRoIHeads(RoIHeads):
@@ -68,6 +72,7 @@ class PerspectiveRoIHeads(RoIHeads):
         self.distance_coder, self.yaw_coder = distance_coder, yaw_coder
         self.weights, self.switches = weights, switches
         self.consistency_enabled = False  # set by PerspectiveNet.set_consistency_losses
+        self.last_stats: dict[str, float] = {}  # figures of the last forward for the training log (not losses)
 
     # ---------------------------------------------------------------- branches
     def forward_3d(self, features: dict[str, Tensor], pooled: Tensor, rois: list[Tensor],
@@ -92,7 +97,10 @@ class PerspectiveRoIHeads(RoIHeads):
         f_pp = None
         if self.pp_predictor is not None:
             f_pp = self.pp_head(pooled)
-            out["points"] = self.pp_predictor(f_pp)[idx, classes]  # (N, C, 9, 2) → (N, 9, 2)
+            templates, weights = self.pp_predictor.mixture(f_pp)  # (N, C, K, 9, 2), (N, C, K)
+            w_sel = weights[idx, classes]  # the selected class's mixture: (N, K)
+            out["points"] = torch.einsum("nk,nkpd->npd", w_sel, templates[idx, classes])  # (N, 9, 2)
+            self.last_stats["template_entropy"] = float(mixture_entropy(w_sel.detach()))
         elif self.heatmap_branch is not None:
             ext = [_extend(r) for r in rois]
             logits, points, f_pp = self.heatmap_branch(self.heatmap_roi_pool(features, ext, image_shapes))
@@ -120,6 +128,8 @@ class PerspectiveRoIHeads(RoIHeads):
         """Weighted 3D-side losses of the positive RoIs (keys ``loss_*``); see losses.py."""
         w, boxes = self.weights, (torch.cat(rois) if rois else K.new_zeros((0, 4)))
         gt3d, gt_points = gt["boxes3d"], gt["points"]
+        if self.switches.symmetry_turns is not None and len(gt3d):
+            gt3d, gt_points = self.best_labelling(out, boxes, gt3d, gt_points, gt["labels"] - 1, mean_sizes)
         dist_bin, dist_res = self.distance_coder.encode(gt3d[:, :3].norm(dim=-1))
         yaw_bin, yaw_res = self.yaw_coder.encode(gt3d[:, 6])
         losses = {
@@ -144,6 +154,43 @@ class PerspectiveRoIHeads(RoIHeads):
                 losses.update(loss_d1=w.d1 * d1, loss_d2=w.d2 * d2, loss_grav=w.grav * grav)
             losses["loss_proj"] = w.proj * L.projection_loss(out["boxes3d"], gt_points, boxes, K, pitch, roll)
         return losses
+
+    @torch.no_grad()
+    def best_labelling(self, out: dict[str, Tensor], boxes: Tensor, gt3d: Tensor, gt_points: Tensor,
+                       classes: Tensor, mean_sizes: Tensor) -> tuple[Tensor, Tensor]:
+        """Each RoI's GT in the equivalent labelling (geometry.symmetry) its predictions fit best.
+
+        The choice minimises the weighted sum of the labelling-dependent losses of that RoI
+        (L_pp, L_ori, L_size, L_box3d), so every loss then sees one consistent labelling and
+        is the minimum over the equivalent ones. Classes of symmetry 1 keep their labelling.
+
+        Args:
+            out: :meth:`forward_3d`'s outputs; boxes (Tensor[N, 4]) RoIs; gt3d (Tensor[N, 7]);
+            gt_points (Tensor[N, 9, 2]) pixels; classes (Tensor[N]) 0-based; mean_sizes (Tensor[N, 3]).
+        Returns:
+            (Tensor[N, 7], Tensor[N, 9, 2]) the chosen labelling of each RoI's GT.
+        """
+        w, R, n = self.weights, MAX_TURNS, len(gt3d)
+        turns = self.switches.symmetry_turns.to(classes.device)[classes]
+        cand3d, cand_pts = relabellings(gt3d, gt_points, turns)  # (N, R, 7), (N, R, 9, 2)
+        flat3d = cand3d.reshape(n * R, 7)
+        rep = lambda t: t.repeat_interleave(R, 0)  # noqa: E731  per-RoI outputs for each labelling
+        cost = torch.zeros(n * R, device=gt3d.device, dtype=gt3d.dtype)
+        if "points" in out:
+            target = L._bounded(normalize_points(cand_pts.reshape(n * R, 9, 2), rep(boxes)))
+            cost += w.pp * (L._bounded(rep(out["points"])) - target).square().mean((1, 2))
+        yaw_bin, yaw_res = self.yaw_coder.encode(flat3d[:, 6])
+        r = rep(out["yaw_res"]).gather(1, yaw_bin[:, None])[:, 0]
+        cost += w.ori * (F.cross_entropy(rep(out["yaw_logits"]), yaw_bin, reduction="none")
+                         + F.smooth_l1_loss(r, yaw_res, beta=L.SMOOTH_L1_BETA, reduction="none"))
+        size_target = encode_size(flat3d[:, 3:6], rep(mean_sizes))
+        cost += w.size * F.smooth_l1_loss(rep(out["size"]), size_target, beta=L.SMOOTH_L1_BETA,
+                                          reduction="none").mean(1)
+        cost += w.box3d * F.smooth_l1_loss(box_corners(rep(out["boxes3d"])), box_corners(flat3d),
+                                           beta=L.SMOOTH_L1_BETA, reduction="none").mean((1, 2))
+        best = torch.nan_to_num(cost, nan=float("inf")).view(n, R).argmin(1)
+        idx = torch.arange(n, device=best.device)
+        return cand3d[idx, best], cand_pts[idx, best]
 
     def _forward_train_3d(self, features: dict[str, Tensor], pooled: Tensor, proposals: list[Tensor],
                           matched_idxs: list[Tensor], labels: list[Tensor], image_shapes: list[tuple[int, int]],

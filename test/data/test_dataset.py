@@ -138,3 +138,59 @@ def test_bad_arguments_and_records(make_record):
     rec.objects[0].category = "spaceship"
     with pytest.raises(ValueError, match="image 11, object 0: unknown category 'spaceship'"):
         SceneDataset([rec])
+
+
+def test_photometric_randomisation_changes_pixels_only_and_repeats(make_record):
+    recs = [make_record(s, 3) for s in range(4)]
+    plain = SceneDataset(recs, flip_prob=0.5, seed=3)
+    aug = SceneDataset(recs, flip_prob=0.5, seed=3, photometric=1.0)
+    changed = 0
+    for i in range(len(recs)):
+        (a, ta), (b, tb), (b2, _) = plain[i], aug[i], aug[i]
+        torch.testing.assert_close(b, b2)  # the draw follows (seed, epoch, index)
+        for key in ta:
+            torch.testing.assert_close(ta[key], tb[key])  # annotations untouched (flip draws unchanged)
+        changed += int(not torch.equal(a, b))
+        assert b.dtype == torch.float32 and 0.0 <= float(b.min()) and float(b.max()) <= 1.0
+    assert changed >= 3
+    aug.set_epoch(1)
+    assert any(not torch.equal(aug[i][0], b) for i in range(len(recs)) for b in [SceneDataset(
+        recs, flip_prob=0.5, seed=3, photometric=1.0)[i][0]])
+    with pytest.raises(ValueError, match="photometric must be a probability"):
+        SceneDataset(recs, photometric=1.5)
+
+
+def test_template_centres_are_per_class_modes_of_the_gt_point_sets(make_record):
+    from perspectivenet_core.data.dataset import template_centres
+    from perspectivenet_core.geometry import FLIP_POINT_ORDER, normalize_points
+
+    recs = [make_record(s, 6) for s in range(12)]
+    centres = template_centres(recs, 3, (-0.5, 1.5))
+    assert centres.shape == (30, 3, 9, 2) and np.isfinite(centres).all()
+    assert centres.min() >= -0.5 and centres.max() <= 1.5
+    # K = 1: the centre is the mean of the class's sets and their mirror images (the flip augmentation)
+    one = template_centres(recs, 1, (-0.5, 1.5))
+    o = next(o for r in recs for o in r.objects if not o.ignore)
+    sets = [np.clip(normalize_points(np.asarray(x.points)[None], np.asarray(x.box2d)[None])[0], -0.5, 1.5)
+            for r in recs for x in r.objects if x.category == o.category and not x.ignore]
+    mirrored = [np.stack([1.0 - p[:, 0], p[:, 1]], -1)[list(FLIP_POINT_ORDER)] for p in sets]
+    np.testing.assert_allclose(one[CLASS_TO_ID[o.category], 0], np.mean(sets + mirrored, 0), atol=1e-5)
+    # K = 3 spreads out: three different centres for a class with enough objects
+    c = centres[CLASS_TO_ID[o.category]]
+    if len(sets) >= 3:
+        assert np.abs(c[0] - c[1]).max() > 1e-3 and np.abs(c[1] - c[2]).max() > 1e-3
+
+
+def test_templates_start_at_the_data_centres():
+    from perspectivenet_core.model.heads import TemplatePredictor
+
+    pred = TemplatePredictor(8, 30, 3, (-0.5, 1.5))
+    centres = torch.rand(30, 3, 9, 2) * 1.8 - 0.4
+    pred.init_templates(centres)
+    with torch.no_grad():
+        pred.templates.weight.zero_()
+        t, w = pred.mixture(torch.rand(5, 8))
+    torch.testing.assert_close(t, centres.expand(5, -1, -1, -1, -1), atol=1e-5, rtol=0)
+    assert w.shape == (5, 30, 3)
+    with pytest.raises(ValueError, match="template centres must have shape"):
+        pred.init_templates(torch.zeros(30, 2, 9, 2))
