@@ -9,9 +9,9 @@ Steps (each prints the command it runs; every step may be rerun):
    if missing. A split is generated into ``.NAME.tmp`` and renamed when complete, so an
    interrupted generation restarts cleanly.
 2. ``train``: the :data:`STAGES` in order, each ``perspectivenet-train --config ...`` on its
-   own ``CACHE/runs/NAME`` folder: ``default`` (``config/train_default.yaml``, from random
-   weights) and then ``default_ft`` (``config/train_default_finetune.yaml``, a longer schedule
-   started from ``default``'s final weights with ``--init-from``). Each is resumable
+   own ``CACHE/runs/NAME`` folder: today one, ``default`` (``config/train_default.yaml``: the
+   ImageNet-pretrained EfficientNet-Lite0 network). A stage may start from an earlier one's
+   final weights (``Stage.init_from``, passed as ``--init-from``). Each is resumable
    (rerunning continues where it stopped); a finished stage is left as it is.
 3. ``eval``: model selection, then the test evaluation. Each stage's final model is evaluated
    on ``val`` (``runs/NAME/eval_val/``); the best validation mAP@0.15 (main classes) is chosen
@@ -77,9 +77,9 @@ class Stage:
     init_from: str | None = None
 
 
-#: The shipped model's training: a from-scratch run, then a longer one started from its weights
-#: (the second stage was added when the first proved far from converged; both together are the recipe).
-STAGES = (Stage("default", DEFAULT_CONFIG), Stage("default_ft", FINETUNE_CONFIG, init_from="default"))
+#: The shipped model's training: one run of the pretrained network (the earlier from-scratch model
+#: needed a second, fine-tuning stage; FINETUNE_CONFIG is now the users' fine-tuning config).
+STAGES = (Stage("default", DEFAULT_CONFIG),)
 TINY_STAGES = (Stage("default", "tiny"), Stage("default_ft", "tiny", init_from="default"))
 
 
@@ -91,8 +91,21 @@ SPLITS = (
     Split("test", 2_000_000, 200, (640, 480)),
     Split("test_730x530", 2_100_000, 100, (730, 530)),
 )
-#: The evaluations: (split, output folder in the run).
-EVALS = (("test", "eval_test"), ("test_730x530", "eval_test_730x530"))
+@dataclass(frozen=True)
+class Evaluation:
+    """One test evaluation of the selected model: split, folder in the run and in docs/results/, gravity."""
+
+    split: str
+    folder: str
+    published: str
+    gravity: str = "gt"  # "gt": the ground truth's pitch/roll (the paper's Table 1 'w/ cam'); "model": the camera head
+
+
+#: The evaluations: both of the paper's Table 1 rows on the test split (ground-truth gravity and
+#: the learned camera), and the camera size never used in training.
+EVALS = (Evaluation("test", "eval_test", "test"),
+         Evaluation("test", "eval_test_learned_camera", "test_learned_camera", gravity="model"),
+         Evaluation("test_730x530", "eval_test_730x530", "test_730x530"))
 #: Each stage's evaluation on the validation split (model selection), in its run folder.
 VAL_EVAL = "eval_val"
 #: The eval step's choice, in ``CACHE/runs/`` (and copied to docs/results/).
@@ -208,11 +221,12 @@ class Recipe:
         self._say(f"train: {stage.name} stage in {run_dir} ({'resuming' if resuming else 'new run'})")
         self._run(cmd)
 
-    def _evaluate(self, model: Path, split: str, out: Path, method: str) -> None:
+    def _evaluate(self, model: Path, split: str, out: Path, method: str, gravity: str = "gt") -> None:
         device = "cpu" if self.device == "auto" else self.device
-        self._say(f"eval: {model} on {split} -> {out}")
+        self._say(f"eval: {model} on {split} (gravity: {gravity}) -> {out}")
         self._run([sys.executable, "-m", "perspectivenet_core.evaluation.cli", "--gt", str(self.split_json(split)),
-                   "--checkpoint", str(model), "--out", str(out), "--device", device, "--method", method])
+                   "--checkpoint", str(model), "--out", str(out), "--device", device, "--method", method,
+                   "--gravity", gravity])
 
     def eval(self) -> None:
         """Model selection on ``val`` among the stages' final models, then the chosen one on both test splits.
@@ -238,9 +252,13 @@ class Recipe:
         if not self.dry_run:
             selection = {"selected": best.name, "metric": "val mAP@0.15, main classes", "val": scores}
             self.selection_file.write_text(json.dumps(selection, indent=2) + "\n")
-        for split, folder in EVALS:
-            self._evaluate(self.stage_dir(best) / "model.safetensors", split, self.stage_dir(best) / folder,
-                           f"PerspectiveNet default ({split})")
+        model = self.stage_dir(best) / "model.safetensors"
+        for ev in EVALS:
+            if ev.gravity == "model" and not self.dry_run and not _has_camera_head(model):
+                self._say(f"eval: {ev.published} skipped: {model} has no camera head")
+                continue
+            self._evaluate(model, ev.split, self.stage_dir(best) / ev.folder,
+                           f"PerspectiveNet default ({ev.published})", ev.gravity)
 
     @property
     def selection_file(self) -> Path:
@@ -264,8 +282,9 @@ class Recipe:
         run_dir = self.stage_dir(stage)
         model = run_dir / "model.safetensors"
         copies = [(self.selection_file, self.results_out / SELECTION_FILE)]
-        copies += [(run_dir / folder / name, self.results_out / split / name)
-                   for split, folder in ((("val", VAL_EVAL),) + EVALS) for name in EVAL_FILES]
+        copies += [(run_dir / folder / name, self.results_out / published / name)
+                   for published, folder in ((("val", VAL_EVAL),) + tuple((e.published, e.folder) for e in EVALS))
+                   for name in EVAL_FILES]
         self._say(f"publish: {model} -> {self.model_out} (float16 weights)")
         if not self.dry_run:
             if not model.is_file():
@@ -305,6 +324,12 @@ class Recipe:
         self._say("done")
 
 
+def _has_camera_head(checkpoint: Path) -> bool:
+    from .checkpoint import read_metadata
+
+    return bool(read_metadata(checkpoint).config.get("camera_head", False))
+
+
 def _steps(text: str) -> tuple[str, ...]:
     steps = tuple(s.strip() for s in text.split(",") if s.strip())
     bad = [s for s in steps if s not in STEPS]
@@ -322,7 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--device", default="auto", help="training/evaluation device: cpu | cuda | auto")
     p.add_argument("--steps", type=_steps, default=STEPS, help=f"comma-separated subset of {','.join(STEPS)}")
     p.add_argument("--config", default=None, help="one training config run instead of the stages (default: "
-                   f"{DEFAULT_CONFIG.relative_to(REPO)}, then {FINETUNE_CONFIG.relative_to(REPO)})")
+                   f"{DEFAULT_CONFIG.relative_to(REPO)})")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads for training")
     p.add_argument("--workers", type=int, default=None, help="SynthRooms processes (default: all cores)")
     p.add_argument("--model-out", type=Path, default=DEFAULT_MODEL_OUT, help="where publish copies the model")

@@ -25,18 +25,27 @@ def test_splits_are_the_agreed_folders_seeds_and_sizes():
         ("test", 2_000_000, 200, (640, 480)), ("test_730x530", 2_100_000, 100, (730, 530))]
     ranges = [range(s.seed, s.seed + s.num) for s in SPLITS]
     assert all(set(a).isdisjoint(b) for i, a in enumerate(ranges) for b in ranges[i + 1:])
-    assert [split for split, _ in EVALS] == ["test", "test_730x530"]
+    assert [(e.split, e.gravity) for e in EVALS] == [("test", "gt"), ("test", "model"), ("test_730x530", "gt")]
+    assert len({e.folder for e in EVALS}) == len({e.published for e in EVALS}) == len(EVALS)
 
 
-def test_committed_configs_load_and_the_stages_share_one_network(tmp_path):
+#: Two stages, the second started from the first (the machinery the recipe keeps for longer schedules).
+TWO_STAGES = (recipe.Stage("default", recipe.DEFAULT_CONFIG),
+              recipe.Stage("default_ft", recipe.FINETUNE_CONFIG, init_from="default"))
+
+
+def test_committed_configs_load_and_fine_tuning_fits_the_default_network(tmp_path):
     from perspectivenet_core.engine.config import load_train_config
 
     assert recipe.DEFAULT_CONFIG == REPO / "config" / "train_default.yaml"
-    assert [(s.name, s.config, s.init_from) for s in recipe.STAGES] == [
-        ("default", recipe.DEFAULT_CONFIG, None), ("default_ft", recipe.FINETUNE_CONFIG, "default")]
-    first, second = (load_train_config(s.config) for s in recipe.STAGES)
-    assert first.max_iters > 0 and first.model.num_classes == 30 and second.max_iters > first.max_iters
-    assert second.model == first.model  # --init-from needs the same tensors
+    assert [(s.name, s.config, s.init_from) for s in recipe.STAGES] == [("default", recipe.DEFAULT_CONFIG, None)]
+    default, finetune = load_train_config(recipe.DEFAULT_CONFIG), load_train_config(recipe.FINETUNE_CONFIG)
+    assert default.max_iters > 0 and default.model.num_classes == 30 and default.model.camera_head
+    assert default.model.backbone == "efficientnet_lite0" and default.model.symmetry_aware
+    assert 0 < default.consistency_iter < default.lr_steps[0]  # the consistency losses act over a real share
+    assert finetune.model == default.model  # --init-from needs the same tensors
+    for path in sorted((REPO / "config" / "short_runs").glob("*.yaml")):
+        assert load_train_config(path).max_iters == default.max_iters or "compact" in path.name
 
 
 def test_cache_default_follows_pn_cache(monkeypatch, tmp_path):
@@ -55,16 +64,14 @@ def test_dry_run_prints_every_command_and_writes_nothing(tmp_path, capsys):
     for split in SPLITS:
         assert f"--seed {split.seed}" in out and "--size {}x{}".format(*split.size) in out
         assert str(tmp_path / "cache" / "synthrooms" / f".{split.name}.tmp") in out
-    first, run = tmp_path / "cache" / "runs" / "default", tmp_path / "cache" / "runs" / "default_ft"
-    assert f"--config {recipe.DEFAULT_CONFIG}" in out and f"--out {first} --device cpu" in out
-    assert f"--config {recipe.FINETUNE_CONFIG}" in out and f"--out {run} --device cpu" in out
-    assert f"--init-from {first / 'model.safetensors'}" in out
-    assert out.index(f"--out {first} ") < out.index(f"--out {run} ")  # stage order
-    for stage in (first, run):  # model selection: every stage on val
-        assert f"--gt {tmp_path / 'cache' / 'synthrooms' / 'val' / 'synthrooms.json'} --checkpoint " \
-               f"{stage / 'model.safetensors'} --out {stage / 'eval_val'}" in out
-    for _, folder in EVALS:
-        assert f"--checkpoint {run / 'model.safetensors'} --out {run / folder}" in out
+    run = tmp_path / "cache" / "runs" / "default"
+    assert f"--config {recipe.DEFAULT_CONFIG}" in out and f"--out {run} --device cpu" in out
+    assert "--init-from" not in out
+    assert f"--gt {tmp_path / 'cache' / 'synthrooms' / 'val' / 'synthrooms.json'} --checkpoint " \
+           f"{run / 'model.safetensors'} --out {run / 'eval_val'}" in out
+    for ev in EVALS:
+        assert f"--checkpoint {run / 'model.safetensors'} --out {run / ev.folder}" in out
+    assert "--gravity model" in out and "--gravity gt" in out
     assert f"{run / 'model.safetensors'} -> {model_out}" in out
     assert f"-> {results_out / 'test' / 'report.json'}" in out and "predictions.json" not in out
 
@@ -76,14 +83,14 @@ def test_existing_splits_are_kept_and_a_finished_run_is_not_retrained(tmp_path, 
         (cache / "synthrooms" / split.name / "synthrooms.json").write_text("{}")
     (cache / "runs" / "default").mkdir(parents=True)
     (cache / "runs" / "default" / "model.safetensors").write_bytes(b"")
-    Recipe(cache, dry_run=True).run(("data", "train"))
+    Recipe(cache, dry_run=True, stages=TWO_STAGES).run(("data", "train"))
     out = capsys.readouterr().out
     assert out.count("exists; kept") == len(SPLITS) and "synth.cli" not in out
     assert "the default stage is finished" in out  # the first stage is not retrained ...
     assert out.count("engine.cli") == 1 and "--init-from" in out  # ... the second one starts from it
     (cache / "runs" / "default_ft").mkdir(parents=True)
     (cache / "runs" / "default_ft" / "model.safetensors").write_bytes(b"")
-    Recipe(cache, dry_run=True).run(("train",))
+    Recipe(cache, dry_run=True, stages=TWO_STAGES).run(("train",))
     out = capsys.readouterr().out
     assert "the default_ft stage is finished" in out and "engine.cli" not in out
 
@@ -94,21 +101,23 @@ def test_the_best_validation_map_is_selected_tested_and_published(tmp_path, monk
     """Selection logic only: the evaluation CLI is replaced by a writer of its report.json (the real
     evaluation runs in test_tiny_recipe_end_to_end_and_rerun)."""
     cache = tmp_path / "cache"
-    for stage in recipe.STAGES:
+    for stage in TWO_STAGES:
         (cache / "runs" / stage.name).mkdir(parents=True)
         (cache / "runs" / stage.name / "model.safetensors").write_bytes(b"")
     evaluated = []
 
-    def fake_evaluate(self, model, split, out, method):
-        evaluated.append((model.parent.name, split))
-        value = val_maps[[st.name for st in recipe.STAGES].index(model.parent.name)]
+    def fake_evaluate(self, model, split, out, method, gravity="gt"):
+        evaluated.append((model.parent.name, split, gravity))
+        value = val_maps[[st.name for st in TWO_STAGES].index(model.parent.name)]
         out.mkdir(parents=True, exist_ok=True)
         (out / "report.json").write_text(json.dumps({"main": {"mAP": value, "mAP_all": value / 2}}))
 
     monkeypatch.setattr(Recipe, "_evaluate", fake_evaluate)
-    rec = Recipe(cache)
+    monkeypatch.setattr(recipe, "_has_camera_head", lambda path: True)  # the placeholder files hold no header
+    rec = Recipe(cache, stages=TWO_STAGES)
     rec.eval()
-    assert evaluated == [("default", "val"), ("default_ft", "val"), (chosen, "test"), (chosen, "test_730x530")]
+    assert evaluated == [("default", "val", "gt"), ("default_ft", "val", "gt"), (chosen, "test", "gt"),
+                         (chosen, "test", "model"), (chosen, "test_730x530", "gt")]
     selection = json.loads((cache / "runs" / "selected.json").read_text())
     assert selection["selected"] == chosen and selection["val"]["default"]["mAP"] == val_maps[0]
     assert rec.selected_stage().name == chosen
@@ -150,7 +159,7 @@ def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
     from perspectivenet_core.engine.checkpoint import load_checkpoint, read_metadata
 
     load_checkpoint(pub / "default.safetensors")
-    for split in ("val",) + tuple(split for split, _ in EVALS):
+    for split in ("val",) + tuple(e.published for e in EVALS if e.gravity == "gt"):  # tiny: no camera head
         assert "main" in json.loads((pub / "results" / split / "report.json").read_text())
     assert json.loads((pub / "results" / "selected.json").read_text())["selected"] in ("default", "default_ft")
     assert (pub / "results" / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
