@@ -31,7 +31,7 @@ from . import params as parameters
 from .conversions import BadInputError, camera_from_info, rgb_to_image
 from .diagnostics import DetectorStats, diagnostic_array
 from .markers import detections_to_markers
-from .model import apply_settings, check_class_filter, load_predictor, model_label
+from .model import apply_settings, check_class_filter, check_gravity_source, load_predictor, model_label, ready_line
 from .overlay import draw_overlay
 from .pipeline import decode, keep_classes, prepare_rgb
 from .rectify import Rectifier
@@ -124,6 +124,7 @@ class DetectorCore:
         if self.predictor is None:
             self.predictor = load_predictor(self.params)
         check_class_filter(self.params.class_filter, self.predictor)
+        check_gravity_source(self.params.gravity_source, self.predictor)
         with self._lock:
             apply_settings(self.predictor, self.params)
 
@@ -180,6 +181,10 @@ class DetectorCore:
         self._slot = LatestFrame()
         self._worker = threading.Thread(target=self._run, name="perspectivenet-worker", daemon=True)
         self._worker.start()
+        topics = {"in": ", ".join(sub.topic_name for sub in self._subscriptions),
+                  "out": ", ".join(pub.topic_name for pub in self._publishers if pub is not None)
+                  or f"{self.node.get_fully_qualified_name()}/markers"}
+        self.node.get_logger().info(ready_line(self.params, self.predictor, topics))
 
     def stop(self) -> None:
         """Unsubscribe and stop the worker (after the frame in progress)."""
@@ -302,6 +307,11 @@ class DetectorCore:
             if reason is None and parameter.name == "class_filter" and self.predictor is not None:
                 try:
                     check_class_filter(list(parameter.value or []), self.predictor)
+                except parameters.ParameterError as error:
+                    reason = str(error)
+            if reason is None and parameter.name == "gravity_source":
+                try:
+                    check_gravity_source(parameter.value, self.predictor)
                 except parameters.ParameterError as error:
                     reason = str(error)
             if reason is not None:

@@ -51,6 +51,35 @@ def check_class_filter(names: list[str], predictor) -> None:
                              f"(its classes: {', '.join(known)})")
 
 
+def has_camera_head(predictor) -> bool:
+    """Whether the loaded model estimates pitch/roll itself (``ModelConfig.camera_head``)."""
+    return getattr(getattr(predictor, "model", None), "camera_head", None) is not None
+
+
+def check_gravity_source(gravity_source: str, predictor) -> None:
+    """ParameterError if ``gravity_source`` is ``model`` and the loaded model has no camera head.
+
+    Such a node would skip every frame; it is refused at start-up / configure / ``ros2 param set``.
+    """
+    if gravity_source == "model" and predictor is not None and not has_camera_head(predictor):
+        raise ParameterError("parameter 'gravity_source' = 'model' but this model has no camera head (it cannot "
+                             "estimate pitch/roll): use gravity_source:=imu (an Imu on 'imu') or gravity_source:=fixed "
+                             "with pitch_deg/roll_deg, or a model trained with camera_head")
+
+
+def ready_line(params: DetectorParams, predictor, topics: dict[str, str]) -> str:
+    """The one line the node logs when it is ready: model, device, input size, gravity source, topics."""
+    size = getattr(predictor, "input_short_side", None)
+    gravity = params.gravity_source
+    if gravity == "fixed":
+        gravity += f" (pitch {params.pitch_deg:g} deg, roll {params.roll_deg:g} deg)"
+    elif gravity == "model":
+        gravity += " (the model's learned camera)"
+    return (f"ready: model {model_label(params, predictor)}, device {getattr(predictor, 'device', params.device)}, "
+            f"input short side {size} px, gravity {gravity}; "
+            + ", ".join(f"{k} {v}" for k, v in topics.items()))
+
+
 def model_label(params: DetectorParams, predictor) -> str:
     """What ``/diagnostics`` reports as the model: the checkpoint file name."""
     if params.model_path:

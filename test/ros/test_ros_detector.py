@@ -167,3 +167,41 @@ def test_diagnostics_report_counts_and_timings(node_and_camera):
                 "frames_skipped", "model", "device"):
         assert key in values
     assert float(values["inference_ms"]) > 0 and values["device"] == "cpu"
+
+
+@pytest.fixture(scope="module")
+def predictor_without_camera_head(tmp_path_factory):
+    import torch
+
+    from perspectivenet_core.categories import CLASSES
+    from perspectivenet_core.engine.checkpoint import save_checkpoint
+    from perspectivenet_core.model.config import ModelConfig
+    from perspectivenet_core.model.perspectivenet import build_model
+    from perspectivenet_core.predictor import Predictor
+
+    torch.manual_seed(0)
+    config = ModelConfig.tiny(camera_head=False)
+    path = save_checkpoint(tmp_path_factory.mktemp("nocam") / "nocam.safetensors", build_model(config),
+                           config=config, class_names=list(CLASSES), provenance={"purpose": "no camera head"})
+    return Predictor.from_checkpoint(path, score_threshold=0.0, max_detections=20)
+
+
+def test_gravity_from_a_model_without_camera_head_is_refused_at_start_and_on_set(graph, predictor_without_camera_head):
+    from perspectivenet_ros.params import ParameterError
+
+    with pytest.raises(ParameterError, match="'gravity_source' = 'model' but this model has no camera head"):
+        graph.detector(predictor_without_camera_head)  # the default gravity_source is model
+    node = graph.detector(predictor_without_camera_head, gravity_source="fixed", pitch_deg=8.0)
+    result = node.set_parameters_atomically([_param("gravity_source", "model")])
+    assert not result.successful and "no camera head" in result.reason
+    assert node.get_parameter("gravity_source").value == "fixed"
+
+
+def test_the_ready_line_names_model_device_size_gravity_and_topics(predictor):
+    from perspectivenet_ros.model import ready_line
+    from perspectivenet_ros.params import DetectorParams
+
+    params = DetectorParams()
+    line = ready_line(params, predictor, {"in": "/camera/image_raw", "out": "/perspectivenet/markers"})
+    assert line.startswith("ready: model ") and "device cpu" in line and "gravity model (the model's learned" in line
+    assert f"input short side {predictor.input_short_side} px" in line and "/camera/image_raw" in line
