@@ -19,9 +19,12 @@ regression test's reference, quoted in the README) and one overlay to ``docs/ove
 
 Real images (``--real``): the five SUN RGB-D photos of ``../shared/data/sunrgbd_samples/N/``
 (``img.jpg``, ``cam_K.txt``) are written into a JPEG bag with their K and replayed
-through the node; their camera pitch/roll are unknown, so gravity is fixed at a typical
-indoor pitch (``--pitch-deg``, roll 0). Output: ``OUT/bag`` and ``OUT/overlays/``; there is
-no ground truth, so no accuracy figure.
+through the node with its default gravity source, the model's learned camera (``--pitch-deg``
+fixes the pitch instead, roll 0; a model without a camera head gets a typical 15°). Output:
+``OUT/bag`` and ``OUT/overlays/``. There is no 3D ground truth; the photos' reference 2D boxes
+(``detections.json``) give one figure (:func:`reference_matches`): how many of the reference
+boxes of our classes a detection of the same class finds at 2D IoU ≥ 0.5 (the Predictor the
+node calls, at the node's default score threshold).
 """
 from __future__ import annotations
 
@@ -175,24 +178,72 @@ def _load_real(folder: Path):
 
 
 def run_real(out: Path, *, folder: Path = REAL_DIR, through: str = "node", model: str | None = None,
-             score_threshold: float = 0.5, pitch_deg: float = TYPICAL_PITCH_DEG) -> dict:
-    """The real-image demo into ``out``: bag of the photos, replay with fixed gravity, all overlays."""
+             score_threshold: float = 0.5, pitch_deg: float | None = None) -> dict:
+    """The real-image demo into ``out``: bag of the photos, replay (learned camera unless ``pitch_deg``), overlays."""
     from perspectivenet_core.data.bag import write_bag
+    from perspectivenet_core.predictor import Predictor
 
     out.mkdir(parents=True, exist_ok=True)
     _clean(out)
     records = _load_real(folder)
+    predictor = Predictor.from_checkpoint(model)
+    if pitch_deg is None and predictor.model.camera_head is None:
+        pitch_deg = TYPICAL_PITCH_DEG
+    gravity = "model" if pitch_deg is None else "fixed"
+    said = "the model's learned camera" if pitch_deg is None else f"fixed pitch {pitch_deg:g} deg, roll 0"
     write_bag(out / "input_bag", records, image_format="jpeg", with_imu=False, with_ground_truth=False, rate_hz=1.0)
-    print(f"[demo] {len(records)} real images from {folder}; gravity fixed at pitch {pitch_deg:g} deg, roll 0 "
-          "(their true pitch/roll are unknown)", flush=True)
+    print(f"[demo] {len(records)} real images from {folder}; gravity: {said} (their true pitch/roll are unknown)",
+          flush=True)
     replayed = _replay(out / "input_bag", out / "bag", through=through, model=model, score_threshold=score_threshold,
-                       gravity="fixed", pitch_deg=pitch_deg)
+                       gravity=gravity, pitch_deg=pitch_deg or 0.0)
     summary = summarize(replayed, None)
-    summary.update({"input": str(folder), "gravity": f"fixed pitch {pitch_deg:g} deg, roll 0",
-                    "score_threshold": score_threshold,
+    predictor.score_threshold = score_threshold
+    summary.update({"input": str(folder), "gravity": said, "score_threshold": score_threshold,
+                    "reference": reference_matches(folder, predictor, pitch_deg),
                     "overlays": [str(p) for p in extract_overlays(out / "bag", out / "overlays", len(records))]})
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
+
+
+#: IoU at which a detection finds a reference 2D box of the real photos.
+REFERENCE_IOU = 0.5
+
+
+def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -> dict:
+    """Reference 2D boxes of our classes (``N/detections.json``) found by a same-class detection.
+
+    Detections by decreasing score take the unmatched same-class reference box of highest 2D
+    IoU ≥ :data:`REFERENCE_IOU`; names outside our classes (e.g. NYU's "refridgerator") are not
+    counted. ``pitch_deg`` None: the model's camera.
+
+    Returns:
+        {"reference_boxes", "found", "detections", "per_photo": [{"photo", "reference_boxes", "found",
+        "detections"}]}.
+    """
+    import cv2
+    import torch
+    from torchvision.ops import box_iou
+
+    per_photo = []
+    for d in sorted(p for p in folder.iterdir() if (p / "img.jpg").is_file() and (p / "detections.json").is_file()):
+        refs = [r for r in json.loads((d / "detections.json").read_text()) if r["class"] in predictor.class_names]
+        bgr = cv2.imread(str(d / "img.jpg"))
+        pitch = None if pitch_deg is None else float(np.radians(pitch_deg))
+        dets = predictor.predict(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), np.loadtxt(d / "cam_K.txt").reshape(3, 3),
+                                 pitch=pitch, roll=None if pitch is None else 0.0)
+        found, taken = 0, set()
+        if refs and len(dets):
+            iou = box_iou(torch.as_tensor(dets.boxes2d, dtype=torch.float64),
+                          torch.tensor([r["bbox"] for r in refs], dtype=torch.float64)).numpy()
+            for i in np.argsort(-dets.scores, kind="stable"):
+                same = [j for j, r in enumerate(refs) if r["class"] == dets.class_names[i] and j not in taken
+                        and iou[i, j] >= REFERENCE_IOU]
+                if same:
+                    taken.add(max(same, key=lambda j: iou[i, j]))
+                    found += 1
+        per_photo.append({"photo": d.name, "reference_boxes": len(refs), "found": found, "detections": len(dets)})
+    return {"reference_boxes": sum(p["reference_boxes"] for p in per_photo), "found": sum(p["found"] for p in per_photo),
+            "detections": sum(p["detections"] for p in per_photo), "iou": REFERENCE_IOU, "per_photo": per_photo}
 
 
 def model_sha256(path: str | Path) -> str:
@@ -246,6 +297,10 @@ def print_summary(summary: dict, out: Path) -> None:
         lines.append(f"{summary['metric']} mAP (main classes) {_fmt(summary['mAP'], '.1f', 100)} %, all classes "
                      f"{_fmt(summary['mAP_all'], '.1f', 100)} %; perspective-point error "
                      f"{_fmt(summary['pp_error_px_mean'], '.1f')} px mean over {summary['matched_pairs']} matches")
+    if "reference" in summary:
+        ref = summary["reference"]
+        lines.append(f"reference boxes found: {ref['found']} of {ref['reference_boxes']} (same class, 2D IoU >= "
+                     f"{ref['iou']:g}; {ref['detections']} detections)")
     lines.append(f"latency: Predictor {_fmt(summary['node_inference_ms'], '.0f')} ms, image received to markers "
                  f"published {_fmt(summary['node_processing_ms'], '.0f')} ms (node medians); replay "
                  f"{_fmt(summary['replay_fps'], '.2f')} frames/s")
@@ -266,7 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--real", action="store_true", help="the SUN RGB-D photos instead of the sample bag")
     p.add_argument("--real-dir", type=Path, default=REAL_DIR)
-    p.add_argument("--pitch-deg", type=float, default=TYPICAL_PITCH_DEG, help="--real: fixed camera pitch")
+    p.add_argument("--pitch-deg", type=float, default=None,
+                   help="--real: fix the camera pitch (default: the model's learned camera)")
     p.add_argument("--record-results", action="store_true",
                    help="write docs/results/sample_bag.json and docs/overlay.png (make results)")
     return p

@@ -101,3 +101,5 @@ def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
     assert summary["frames"] == summary["frames_answered"] == len(photos)
     assert len(list((tmp_path / "real" / "overlays").glob("*.png"))) == len(photos)
     assert "mAP" not in summary and summary["gravity"].startswith("fixed pitch 12")
+    ref = summary["reference"]
+    assert ref["reference_boxes"] == 45 and 0 <= ref["found"] <= ref["detections"]  # 46 boxes, 1 refrigerator
