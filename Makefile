@@ -5,7 +5,7 @@ PYTHON ?= python3
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: venv test clean demo demo-real sample-bag train-default results bench
+.PHONY: venv test clean demo demo-real sample-bag train-default results bench short-runs
 
 venv: $(STAMP)
 
@@ -43,6 +43,11 @@ sample-bag: $(STAMP)
 train-default: $(STAMP)
 	$(VENV)/bin/python -m perspectivenet_core.engine.recipe --device $(DEVICE)
 	$(MAKE) results
+
+# The equal-length comparison behind the default model (README "Choosing the default model"):
+# four 500-iteration runs in $$PN_CACHE/short/, their validation reports, docs/results/short_runs.md.
+short-runs: $(STAMP)
+	$(VENV)/bin/python tools/short_runs.py
 
 # The shipped model's sample-bag figures (docs/results/sample_bag.json, the regression
 # test's reference) and the README figure (docs/overlay.png).

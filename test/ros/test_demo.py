@@ -103,3 +103,46 @@ def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
     assert "mAP" not in summary and summary["gravity"].startswith("fixed pitch 12")
     ref = summary["reference"]
     assert ref["reference_boxes"] == 45 and 0 <= ref["found"] <= ref["detections"]  # 46 boxes, 1 refrigerator
+
+
+def test_shipped_model_estimates_its_own_camera():
+    """The node's default gravity_source (model) needs the camera head: the shipped model has it."""
+    predictor = Predictor.from_checkpoint()
+    assert predictor.model.camera_head is not None
+    rec = next(iter(read_bag(demo.SAMPLE_BAG)))
+    dets = predictor.predict(rec.load_image(), rec.K)  # no pitch/roll: the learned camera
+    assert abs(dets.pitch - rec.pitch) < np.radians(10) and abs(dets.roll - rec.roll) < np.radians(10)
+
+
+@pytest.mark.slow
+def test_detector_with_no_parameters_publishes_boxes_for_the_sample_bag(graph):
+    """`ros2 run perspectivenet_ros detector` as it is (shipped model, learned camera, best-effort input)."""
+    from perspectivenet_ros.conversions import rgb_to_image
+    from perspectivenet_ros.detector_node import DetectorNode
+    from perspectivenet_ros.markers import boxes_from_markers
+    from ros_harness import Camera, camera_info, header, stamp_of, wait_for
+
+    node = graph.add(DetectorNode(context=graph.context))  # no parameter overrides at all
+    assert node.get_parameter("gravity_source").value == "model"
+    camera = Camera(graph)
+    camera.wait_connected()
+    answered = boxes = 0
+    for rec in list(read_bag(demo.SAMPLE_BAG))[:3]:
+        hdr = header(graph.next_stamp())
+        image, info = rgb_to_image(rec.load_image(), hdr), camera_info(rec.K, rec.width, rec.height, hdr)
+        stamp = stamp_of(image)
+        for _ in range(5):  # best-effort input (the default) may lose a large frame: send it again
+            camera.send(image, info, wait=False)
+            try:
+                markers = wait_for(lambda: camera.markers.by_stamp(stamp), 5.0, "markers")
+                break
+            except AssertionError:
+                continue
+        else:
+            raise AssertionError(f"no markers for frame {stamp} after 5 sends")
+        answered += 1
+        found, _, scores, pitch, _ = boxes_from_markers(markers)
+        boxes += len(found)
+        assert all(s >= 0.5 for s in scores)  # the default score threshold
+        assert abs(pitch - rec.pitch) < np.radians(10)  # the camera head's pitch, not a fixed 0
+    assert answered == 3 and boxes >= 3
