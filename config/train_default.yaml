@@ -8,10 +8,10 @@ batch_size: 4
 optimizer: adamw
 lr: 0.001
 weight_decay: 0.0001
-max_iters: 6000
-lr_steps: [4800, 5520]
+max_iters: 5000
+lr_steps: [4000, 4600]
 warmup_iters: 100
-consistency_from: 2400     # L_p and L_proj for the last 60 % of the run (issue #11: 7 % before)
+consistency_from: 2000     # L_p and L_proj for the last 60 % of the run (issue #11: 7 % before)
 checkpoint_every: 50
 eval_every: 0
 photometric: 0.8

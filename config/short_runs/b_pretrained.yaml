@@ -3,8 +3,8 @@
 # fixed corner order, templates in (0, 1) from random weights, consistency after the 2nd decay.
 preset: lite
 short_side: 240
-max_iters: 6000
-lr_steps: [4800, 5520]
+max_iters: 5000
+lr_steps: [4000, 4600]
 warmup_iters: 100
 checkpoint_every: 50
 photometric: 0.0

@@ -1,8 +1,8 @@
 # Short-run comparison C (README "Choosing the default model"): B with symmetry-aware targets.
 preset: lite
 short_side: 240
-max_iters: 6000
-lr_steps: [4800, 5520]
+max_iters: 5000
+lr_steps: [4000, 4600]
 warmup_iters: 100
 checkpoint_every: 50
 photometric: 0.0
