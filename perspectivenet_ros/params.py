@@ -6,6 +6,14 @@ subscriptions or a new model) and returns a typed :class:`DetectorParams`. Value
 checked twice: by rclpy against the ranges, and by :func:`check` (choices, class names)
 both at start-up (:class:`ParameterError`, naming the parameter) and in the node's
 ``add_on_set_parameters_callback``. ``config/detector.yaml`` lists the same names.
+
+Spellings: users type values on the command line (``-p overlay:=off``), in YAML files and
+with ``ros2 param set``, and ROS parses ``on``/``off``/``yes``/``no``/``true`` as booleans, ``15``
+as an integer and ``[]`` as an empty BOOL_ARRAY. The parameters where that happens are
+dynamically typed and :func:`normalise` maps the parsed value to the declared meaning:
+``overlay`` true/false → ``on``/``off``; ``rectify`` false → ``off`` (true → ``auto``); an integer
+for a number in degrees or seconds → that float; any empty array (or none) for
+``class_filter`` → no filter. Anything else of the wrong type is refused, naming it.
 """
 from __future__ import annotations
 
@@ -64,7 +72,7 @@ class Spec:
     choices: tuple[str, ...] = ()
     range: tuple[float, float] | None = None
     read_only: bool = False
-    type: Parameter.Type | None = None  # only where the default cannot tell (empty lists)
+    bools: tuple[str, str] | None = None  # (value for true, value for false): ROS parses on/off/yes/no as bools
 
 
 SPECS: dict[str, Spec] = {
@@ -75,17 +83,18 @@ SPECS: dict[str, Spec] = {
     "max_detections": Spec("most detections per image", range=(1, 1000)),
     "input_short_side": Spec("short image side the model resizes to (0: the model's own, else >= 16)",
                              range=(0, 4096)),
-    "class_filter": Spec("class names to keep (unset or empty: all classes)", type=Parameter.Type.STRING_ARRAY),
+    "class_filter": Spec("class names to keep (unset or empty: all classes)"),
     "gravity_source": Spec("camera pitch/roll from the learned camera head, the imu topic or pitch_deg/roll_deg",
                            choices=GRAVITY_SOURCES),
     "pitch_deg": Spec("fixed camera pitch in degrees (> 0: looking down), gravity_source=fixed", range=(-90.0, 90.0)),
     "roll_deg": Spec("fixed camera roll in degrees, gravity_source=fixed", range=(-180.0, 180.0)),
-    "overlay": Spec("publish ~/overlay: auto (when subscribed), on, off", choices=OVERLAY_MODES),
+    "overlay": Spec("publish ~/overlay: auto (when subscribed), on, off", choices=OVERLAY_MODES, bools=("on", "off")),
     "input_reliability": Spec("QoS reliability of the input subscriptions (depth 1)", choices=RELIABILITIES,
                               read_only=True),
     "compressed": Spec("subscribe sensor_msgs/CompressedImage on image/compressed instead of image",
                        read_only=True),
-    "rectify": Spec("undistort images whose CameraInfo has distortion: auto or off", choices=RECTIFY_MODES),
+    "rectify": Spec("undistort images whose CameraInfo has distortion: auto or off", choices=RECTIFY_MODES,
+                    bools=("auto", "off")),
     "max_image_side": Spec("largest accepted image width or height (pixels)", range=(1, 32768)),
     "camera_info_timeout_s": Spec("warn when images arrive without CameraInfo for this long", range=(0.0, 3600.0)),
     "imu_timeout_s": Spec("an Imu message older than this (vs. the image stamp) is stale", range=(0.0, 3600.0)),
@@ -95,11 +104,17 @@ SPECS: dict[str, Spec] = {
 assert set(SPECS) == {f.name for f in dataclasses.fields(DetectorParams)}
 
 
+#: Parameters whose value ROS may parse into another type than declared (see the module doc).
+DYNAMIC = frozenset({"class_filter"} | {n for n, s in SPECS.items() if s.bools}
+                    | {f.name for f in dataclasses.fields(DetectorParams) if f.type == "float"})
+
+
 def descriptor(name: str) -> ParameterDescriptor:
-    """The ParameterDescriptor of ``name`` (description, range, read-only)."""
+    """The ParameterDescriptor of ``name`` (description, range, read-only, dynamic typing)."""
     spec = SPECS[name]
     text = spec.description + (f" (one of: {', '.join(spec.choices)})" if spec.choices else "")
-    desc = ParameterDescriptor(name=name, description=text, read_only=spec.read_only)
+    desc = ParameterDescriptor(name=name, description=text, read_only=spec.read_only,
+                               dynamic_typing=name in DYNAMIC)
     if spec.range is not None:
         low, high = spec.range
         if isinstance(getattr(DetectorParams(), name), float):
@@ -109,11 +124,41 @@ def descriptor(name: str) -> ParameterDescriptor:
     return desc
 
 
+def normalise(name: str, value):
+    """``value`` as ROS parsed it → the parameter's own type (see the module doc); other values unchanged.
+
+    >>> normalise("overlay", False), normalise("pitch_deg", 15), normalise("class_filter", None)
+    ('off', 15.0, [])
+    """
+    spec = SPECS.get(name)
+    if spec is None:
+        return value
+    if spec.bools and isinstance(value, bool):
+        return spec.bools[0] if value else spec.bools[1]
+    if isinstance(getattr(DetectorParams(), name, None), float) and isinstance(value, int) \
+            and not isinstance(value, bool):
+        return float(value)
+    if name == "class_filter":
+        if value is None:
+            return []
+        if not isinstance(value, (str, bytes)) and hasattr(value, "__len__") and len(value) == 0:
+            return []  # `[]` parses as an empty BOOL_ARRAY
+        if isinstance(value, (list, tuple)):
+            return list(value)
+    return value
+
+
 def check(name: str, value) -> str | None:
     """Why ``value`` is invalid for parameter ``name`` (a reason naming both), or None if valid."""
     spec = SPECS.get(name)
     if spec is None:
         return None
+    value = normalise(name, value)
+    default = getattr(DetectorParams(), name)
+    if isinstance(default, float) and (isinstance(value, bool) or not isinstance(value, float)):
+        return f"parameter '{name}' = {value!r} must be a number"
+    if name == "class_filter" and not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+        return f"parameter 'class_filter' = {value!r} must be a list of class names (or [] for every class)"
     if spec.choices and value not in spec.choices:
         return f"parameter '{name}' = {value!r} is not one of {', '.join(spec.choices)}"
     if name == "class_filter" and value:
@@ -140,12 +185,11 @@ def declare(node) -> DetectorParams:
         ParameterError: naming the first invalid parameter.
     """
     defaults = DetectorParams()
-    for name, spec in SPECS.items():
+    for name in SPECS:
         try:
-            if spec.type is not None:
-                node.declare_parameter(name, spec.type, descriptor(name))
-            else:
-                node.declare_parameter(name, getattr(defaults, name), descriptor(name))
+            # class_filter: no default value (unset = every class); an override gives it its type
+            default = None if name == "class_filter" else getattr(defaults, name)
+            node.declare_parameter(name, default, descriptor(name))
         except Exception as error:  # rclpy's InvalidParameter{Type,Value}Exception and friends
             raise ParameterError(f"parameter '{name}': {error}") from error
     return read(node)
@@ -165,9 +209,7 @@ def updated(current: DetectorParams, parameters: list[Parameter]) -> DetectorPar
 
 def _checked(name: str, value):
     """``value`` as DetectorParams holds it (``class_filter``: a list, unset → empty), checked by :func:`check`."""
-    if name == "class_filter":
-        value = list(value or [])
     reason = check(name, value)
     if reason is not None:
         raise ParameterError(reason)
-    return value
+    return normalise(name, value)

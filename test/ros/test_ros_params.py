@@ -104,3 +104,56 @@ def test_lifecycle_configure_fails_on_a_missing_model(graph, tmp_path):
         context=graph.context, parameter_overrides=[Parameter("model_path", value=str(tmp_path / "none.safetensors"))]))
     assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
     assert node.core.predictor is None
+
+
+def _ros2_param_set(node, name: str, text: str):
+    """``ros2 param set <node> NAME TEXT``: the CLI turns TEXT into a value with rclpy's own parser."""
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rclpy.parameter import get_parameter_value
+
+    msg = ParameterMsg(name=name, value=get_parameter_value(text))
+    return node.set_parameters([Parameter.from_parameter_msg(msg)])[0]
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["-p", "overlay:=on"], {"overlay": "on"}),
+    (["-p", "overlay:=off"], {"overlay": "off"}),
+    (["-p", "overlay:=auto"], {"overlay": "auto"}),
+    (["-p", "overlay:=yes"], {"overlay": "on"}),
+    (["-p", "rectify:=off"], {"rectify": "off"}),
+    (["-p", "gravity_source:=fixed", "-p", "pitch_deg:=15", "-p", "roll_deg:=-2"],
+     {"gravity_source": "fixed", "pitch_deg": 15.0, "roll_deg": -2.0}),
+    (["-p", "score_threshold:=1"], {"score_threshold": 1.0}),
+    (["-p", "class_filter:=[]"], {"class_filter": []}),
+    (["-p", "class_filter:=[chair, sofa]"], {"class_filter": ["chair", "sofa"]}),
+])
+def test_command_line_spellings_of_the_readme_parse_as_meant(graph, predictor, args, expected):
+    """`-p name:=value` goes through rcl's own YAML parsing: on/off are booleans, 15 an integer."""
+    node = graph.add(DetectorNode(predictor, context=graph.context, cli_args=["--ros-args", *args]))
+    for name, value in expected.items():
+        assert getattr(node.core.params, name) == value and type(getattr(node.core.params, name)) is type(value)
+
+
+def test_yaml_file_spellings_parse_as_meant(graph, predictor, tmp_path):
+    params = tmp_path / "detector.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    overlay: on\n    rectify: off\n    gravity_source: fixed\n"
+                      "    pitch_deg: 15\n    class_filter: []\n")
+    node = graph.add(DetectorNode(predictor, context=graph.context,
+                                  cli_args=["--ros-args", "--params-file", str(params)]))
+    p = node.core.params
+    assert (p.overlay, p.rectify, p.pitch_deg, p.class_filter) == ("on", "off", 15.0, [])
+
+
+def test_ros2_param_set_spellings_apply_as_meant(graph, predictor):
+    node = graph.detector(predictor, class_filter=["chair"])
+    for name, text, value in (("rectify", "off", "off"), ("overlay", "on", "on"), ("overlay", "auto", "auto"),
+                              ("pitch_deg", "15", 15.0), ("score_threshold", "0", 0.0), ("class_filter", "[]", []),
+                              ("class_filter", "[sofa, chair]", ["sofa", "chair"]), ("rectify", "true", "auto")):
+        result = _ros2_param_set(node, name, text)
+        assert result.successful, (name, text, result.reason)
+        assert getattr(node.core.params, name) == value, (name, text)
+    for name, text in (("pitch_deg", "hello"), ("class_filter", "15"), ("overlay", "sometimes"),
+                       ("pitch_deg", "true")):
+        result = _ros2_param_set(node, name, text)
+        assert not result.successful and name in result.reason, (name, text, result.reason)
+    predictor.score_threshold = 0.0
