@@ -65,6 +65,8 @@ def test_ament_index_marker_and_manifest(install_prefix: Path) -> None:
     assert marker.is_file(), f"missing ament index marker {marker}"
     manifest = install_prefix / "share" / PACKAGE / "package.xml"
     assert manifest.read_bytes() == (REPO / "package.xml").read_bytes()
+    launch = install_prefix / "share" / PACKAGE / "launch" / "detector.launch.py"
+    assert launch.read_bytes() == (REPO / "launch" / "detector.launch.py").read_bytes(), "launch file not installed"
 
 
 @pytest.mark.slow

@@ -1,0 +1,43 @@
+"""Launch the PerspectiveNet detector with a parameters file and the camera's topics.
+
+    ros2 launch perspectivenet_ros detector.launch.py image:=/camera/color/image_raw \
+        camera_info:=/camera/color/camera_info [imu:=/camera/imu] [params_file:=my.yaml] \
+        [namespace:=front] [lifecycle:=true]
+
+Defaults: the installed ``config/detector.yaml`` (model, gravity source and every other
+parameter are set there or in your own file), the camera topics of DESIGN.md
+(``/camera/image_raw``, ``/camera/camera_info``, ``/imu/data``). ``lifecycle:=true`` starts the
+managed node ``detector_lifecycle`` (then ``ros2 lifecycle set /perspectivenet configure``
+and ``activate``).
+"""
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition, UnlessCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.substitutions import FindPackageShare
+
+PACKAGE = "perspectivenet_ros"
+#: The node's input names and the launch argument (same name) that remaps each.
+INPUTS = (("image", "/camera/image_raw"), ("camera_info", "/camera/camera_info"), ("imu", "/imu/data"))
+
+
+def generate_launch_description() -> LaunchDescription:
+    arguments = [DeclareLaunchArgument(name, default_value=topic, description=f"topic the node's '{name}' reads")
+                 for name, topic in INPUTS]
+    arguments += [
+        DeclareLaunchArgument("params_file", description="node parameters (YAML)",
+                              default_value=PathJoinSubstitution([FindPackageShare(PACKAGE), "config",
+                                                                  "detector.yaml"])),
+        DeclareLaunchArgument("namespace", default_value="", description="namespace of the node"),
+        DeclareLaunchArgument("lifecycle", default_value="false", description="start the managed (lifecycle) node"),
+    ]
+    common = dict(package=PACKAGE, name="perspectivenet", namespace=LaunchConfiguration("namespace"),
+                  output="screen", parameters=[LaunchConfiguration("params_file")],
+                  remappings=[(name, LaunchConfiguration(name)) for name, _ in INPUTS])
+    lifecycle = LaunchConfiguration("lifecycle")
+    return LaunchDescription([
+        *arguments,
+        Node(executable="detector", condition=UnlessCondition(lifecycle), **common),
+        LifecycleNode(executable="detector_lifecycle", condition=IfCondition(lifecycle), **common),
+    ])
