@@ -15,6 +15,7 @@ folder's ``config.json`` is the run's config (``--config`` may then be left out)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import os
@@ -27,6 +28,7 @@ from ..categories import CLASSES
 from .checkpoint import CheckpointError
 from .config import PRESETS, TrainConfig, load_train_config
 from .distributed import DistInfo, init_distributed, resolve_device, shutdown_distributed
+from .runlock import FolderBusyError, hold_lock
 from .trainer import STATE_FILE, Trainer
 
 CONFIG_FILE = "config.json"
@@ -108,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         return _run(args)
-    except (ValueError, FileNotFoundError, CheckpointError) as err:
+    except (ValueError, FileNotFoundError, CheckpointError, FolderBusyError) as err:
         print(f"perspectivenet-train: error: {err}", file=sys.stderr)
         return 2
 
@@ -119,23 +121,29 @@ def _run(args: argparse.Namespace) -> int:
     device = resolve_device(args.device, int(os.environ.get("LOCAL_RANK", 0)))
     info = init_distributed(device)
     try:
-        cfg = resolve_config(args)
-        if args.resume and not (args.out / STATE_FILE).exists():
-            raise FileNotFoundError(f"--resume: {args.out / STATE_FILE} does not exist (nothing to resume)")
-        trainer = build_trainer(cfg, args.data, args.out, device=device, val=args.val, info=info,
-                                progress=not args.no_progress)
-        if info.is_main and not (args.out / STATE_FILE).exists():  # a resumed run keeps (and checks) its own
-            args.out.mkdir(parents=True, exist_ok=True)
-            (args.out / CONFIG_FILE).write_text(json.dumps(cfg.to_dict(), indent=2) + "\n")
-        result = trainer.train(until=args.until)
-        if info.is_main:
-            how = "resumed at" if result.start_iter else "started at"
-            end = (f"finished {result.iterations}; model: {result.final_checkpoint}" if result.final_checkpoint
-                   else f"stopped after {result.iterations} of {cfg.max_iters}; rerun to continue")
-            print(f"perspectivenet-train: {how} iteration {result.start_iter}, {end}", file=sys.stderr)
+        # One writer per run folder: rank 0 holds the folder's lock for the whole run.
+        with hold_lock(args.out) if info.is_main else contextlib.nullcontext():
+            _train(args, device, info)
     finally:
         shutdown_distributed()
     return 0
+
+
+def _train(args: argparse.Namespace, device: torch.device, info: DistInfo) -> None:
+    cfg = resolve_config(args)
+    if args.resume and not (args.out / STATE_FILE).exists():
+        raise FileNotFoundError(f"--resume: {args.out / STATE_FILE} does not exist (nothing to resume)")
+    trainer = build_trainer(cfg, args.data, args.out, device=device, val=args.val, info=info,
+                            progress=not args.no_progress)
+    if info.is_main and not (args.out / STATE_FILE).exists():  # a resumed run keeps (and checks) its own
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / CONFIG_FILE).write_text(json.dumps(cfg.to_dict(), indent=2) + "\n")
+    result = trainer.train(until=args.until)
+    if info.is_main:
+        how = "resumed at" if result.start_iter else "started at"
+        end = (f"finished {result.iterations}; model: {result.final_checkpoint}" if result.final_checkpoint
+               else f"stopped after {result.iterations} of {cfg.max_iters}; rerun to continue")
+        print(f"perspectivenet-train: {how} iteration {result.start_iter}, {end}", file=sys.stderr)
 
 
 if __name__ == "__main__":

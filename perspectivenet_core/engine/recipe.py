@@ -36,6 +36,7 @@ iterations; no model size limit) for tests; use it with a temporary ``--cache`` 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shlex
@@ -382,8 +383,12 @@ def main(argv: list[str] | None = None) -> int:
         recipe = Recipe(cache, stages=stages, device=args.device, threads=args.threads,
                         workers=args.workers, model_out=args.model_out, results_out=args.results_out,
                         dry_run=args.dry_run)
+    from .runlock import hold_lock
+
     try:
-        recipe.run(args.steps)
+        # One recipe per cache at a time (a dry run writes nothing, so it takes no lock).
+        with contextlib.nullcontext() if args.dry_run else hold_lock(cache, "recipe cache"):
+            recipe.run(args.steps)
     except subprocess.CalledProcessError as error:
         print(f"recipe: error: step command failed with status {error.returncode}: {shlex.join(error.cmd)}",
               file=sys.stderr)
