@@ -1,7 +1,7 @@
 """Category names of Omni3D (and other SUN RGB-D conversions) → our 30 classes.
 
 Omni3D's SUN RGB-D split (``cubercnn/data/builtin.py``, ``SUNRGBD_*``) has 38
-categories; 16 of them have a counterpart in the CooP / PerspectiveNet list
+categories; 18 of them have a counterpart in the CooP / PerspectiveNet list
 (:data:`perspectivenet_core.categories.CLASSES`). Every one of our own names maps
 to itself, so files written by :mod:`.omni3d_json` read back unchanged.
 
