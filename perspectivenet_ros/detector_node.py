@@ -15,6 +15,7 @@ lifecycle variant (:mod:`.lifecycle_node`) only decide *when* each part starts a
 """
 from __future__ import annotations
 
+import socket
 import threading
 import time
 
@@ -37,6 +38,8 @@ from .pipeline import decode, keep_classes, prepare_rgb
 from .rectify import Rectifier
 
 NODE_NAME = "perspectivenet"
+#: /diagnostics hardware_id: the machine the node runs on (the device is a value of its own).
+HARDWARE_ID = socket.gethostname()
 #: How long the worker waits for a CameraInfo (or Imu) that has not arrived yet before
 #: skipping a frame: image and CameraInfo travel on separate topics and race.
 INPUT_GRACE_S = 0.25
@@ -159,7 +162,7 @@ class DetectorCore:
             return
         self.diagnostics_pub.publish(diagnostic_array(
             self.stats.snapshot(), name=f"{self.node.get_fully_qualified_name()}: PerspectiveNet detector",
-            hardware_id=self._device(), model=model_label(self.params, self.predictor), device=self._device(),
+            hardware_id=HARDWARE_ID, model=model_label(self.params, self.predictor), device=self._device(),
             stamp=self.node.get_clock().now().to_msg()))
 
     def _device(self) -> str:

@@ -163,6 +163,9 @@ def test_diagnostics_report_counts_and_timings(node_and_camera):
         return None
 
     values = wait_for(report, what="a /diagnostics report with a processed frame")
+    import socket
+
+    assert diagnostics.messages[-1].status[0].hardware_id == socket.gethostname()  # the machine, not "cpu"
     for key in ("inference_ms", "latency_ms", "input_rate_hz", "output_rate_hz", "frames_dropped",
                 "frames_skipped", "model", "device"):
         assert key in values
