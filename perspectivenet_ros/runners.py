@@ -6,6 +6,7 @@ time, and return the number of detections of each image answered (None otherwise
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -103,6 +104,13 @@ class NodeRunner:
 
     ``lockstep``: after each image, wait for its markers (and overlay) before returning, so
     no frame is dropped; otherwise return at once and record whatever the node answers.
+
+    The replay owns its topics: its detector is named ``perspectivenet_replay_<pid>`` (its
+    outputs are ``/perspectivenet_replay_<pid>/markers`` and ``…/overlay``; the output bag
+    records them under the standard ``/perspectivenet/…`` names), so a detector already
+    running on the same camera topics cannot mix its answers into the recording. (Another
+    *publisher* on the input topics, a live camera, would still mix its frames with the bag's:
+    replay on a ``ROS_DOMAIN_ID`` of its own.)
     """
 
     def __init__(self, predictor, params: DetectorParams, topics, recorder, *, lockstep: bool = True,
@@ -130,7 +138,7 @@ class NodeRunner:
         self.executor = SingleThreadedExecutor(context=self.context)
         try:
             self.node = DetectorNode(self.predictor, context=self.context, parameter_overrides=overrides,
-                                     cli_args=remaps)
+                                     cli_args=remaps, node_name=self.node_name)
             self.player = Node("perspectivenet_replay", context=self.context)
             self._publishers = {}
             for topic, msgtype in ((topics.image, "sensor_msgs/msg/CompressedImage" if topics.compressed
@@ -139,8 +147,8 @@ class NodeRunner:
                                    (topics.imu, "sensor_msgs/msg/Imu")):
                 if topic is not None:
                     self._publishers[topic] = self.player.create_publisher(MSG_TYPES[msgtype], topic, RELIABLE)
-            self.player.create_subscription(MarkerArray, MARKERS_TOPIC, self._on_markers, RELIABLE)
-            self.player.create_subscription(Image, OVERLAY_TOPIC, self._on_overlay, RELIABLE)
+            self.player.create_subscription(MarkerArray, self.own_topic("markers"), self._on_markers, RELIABLE)
+            self.player.create_subscription(Image, self.own_topic("overlay"), self._on_overlay, RELIABLE)
             self.executor.add_node(self.node)
             self.executor.add_node(self.player)
             self._thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -151,15 +159,24 @@ class NodeRunner:
             raise
         return self
 
+    @property
+    def node_name(self) -> str:
+        return f"perspectivenet_replay_{os.getpid()}"
+
+    def own_topic(self, name: str) -> str:
+        """The replay detector's output topic ``name`` (markers, overlay)."""
+        return f"/{self.node_name}/{name}"
+
     def _wait_connected(self) -> None:
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-        outputs = [MARKERS_TOPIC] + ([OVERLAY_TOPIC] if self.params.overlay == "on" else [])
+        outputs = [self.own_topic("markers")] + ([self.own_topic("overlay")] if self.params.overlay == "on" else [])
         while time.monotonic() < deadline:
             if all(p.get_subscription_count() > 0 for p in self._publishers.values()) and \
                     all(self.player.count_publishers(t) > 0 for t in outputs):
-                return
+                break
             time.sleep(0.005)
-        raise RuntimeError(f"the detector node's topics were not discovered within {DISCOVERY_TIMEOUT_S} s")
+        else:
+            raise RuntimeError(f"the detector node's topics were not discovered within {DISCOVERY_TIMEOUT_S} s")
 
     def __exit__(self, *exc) -> None:
         self.executor.shutdown(timeout_sec=5)

@@ -201,3 +201,21 @@ def test_interrupted_replay_leaves_a_readable_bag(tmp_path, tiny_checkpoint):
     assert {stamp_of(m) for m in found[MARKERS_TOPIC]} <= stamps
     with next(out.glob("*.mcap")).open("rb") as stream:
         assert len(list(read_ros2_messages(stream, topics=[MARKERS_TOPIC]))) == len(found[MARKERS_TOPIC])
+
+
+@pytest.mark.slow
+def test_a_detector_already_on_the_camera_topics_does_not_mix_into_the_recording(bag, tmp_path, predictor, graph):
+    """A user's /perspectivenet node listening to the same topics: one marker array per frame all the same."""
+    remaps = ["--ros-args", "-r", "image:=/camera/image_raw", "-r", "camera_info:=/camera/camera_info",
+              "-r", "imu:=/imu/data"]
+    from perspectivenet_ros.detector_node import DetectorNode
+
+    other = graph.add(DetectorNode(predictor, context=graph.context, cli_args=remaps))  # named /perspectivenet
+    out = tmp_path / "out"
+    summary = run_replay(bag, out, predictor, "--fast")
+    found = outputs(out)
+    assert summary["frames_with_markers"] == FRAMES and len(found[MARKERS_TOPIC]) == FRAMES
+    stamps = [stamp_of(m) for m in found[MARKERS_TOPIC]]
+    assert len(set(stamps)) == FRAMES
+    wait_for(lambda: other.core.stats.snapshot()["frames_received"] > 0, what="the user's node to see the frames")
+
