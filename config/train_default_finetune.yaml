@@ -1,23 +1,29 @@
 # Fine-tuning the shipped default model on your own data (README "Fine-tuning"):
 #   perspectivenet-train --config config/train_default_finetune.yaml --data mine/train.json \
 #       --out runs/mine --init-from perspectivenet_core/models/default.safetensors
-# The network of train_default.yaml (the checkpoint's tensors must fit), a fresh AdamW at half
-# the default's learning rate, a short warm-up, and the consistency losses from the start
-# (the shipped model's perspective points are already trained).
-preset: lite
+# The network of the shipped model (the compact preset at 320x240, trained by the previous
+# two-stage recipe; test/engine/test_recipe.py checks that the two fit), a fresh AdamW and the
+# shipped model's second-stage schedule. When a model of config/train_default.yaml ships, this
+# file follows it.
+preset: compact
 short_side: 240
 batch_size: 4
 optimizer: adamw
-lr: 0.0005
+lr: 0.001
 weight_decay: 0.0001
-max_iters: 2000
-lr_steps: [1600, 1850]
-warmup_iters: 50
-consistency_from: 0
+max_iters: 10000
+lr_steps: [8000, 9400]
+warmup_iters: 100
 checkpoint_every: 50
 eval_every: 0
-photometric: 0.8
 model:
+  min_size: 240
+  max_size: 320
+  anchor_sizes: [16, 32, 64, 128, 256]
+  rpn_pre_nms_top_n_train: 600
+  rpn_post_nms_top_n_train: 300
+  box_batch_size_per_image: 64
+  sampling_ratio: 1
   loss:
     pp: 10.0
     proj: 10.0

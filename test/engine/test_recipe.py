@@ -43,9 +43,16 @@ def test_committed_configs_load_and_fine_tuning_fits_the_default_network(tmp_pat
     assert default.max_iters > 0 and default.model.num_classes == 30 and default.model.camera_head
     assert default.model.backbone == "efficientnet_lite0" and default.model.symmetry_aware
     assert 0 < default.consistency_iter < default.lr_steps[0]  # the consistency losses act over a real share
-    assert finetune.model == default.model  # --init-from needs the same tensors
-    for path in sorted((REPO / "config" / "short_runs").glob("*.yaml")):
-        assert load_train_config(path).max_iters == default.max_iters or "compact" in path.name
+    from perspectivenet_core.engine.checkpoint import read_metadata
+
+    from perspectivenet_core.model.config import ModelConfig
+
+    shipped = ModelConfig.from_dict(read_metadata(recipe.DEFAULT_MODEL_OUT).config)
+    assert finetune.model == shipped  # --init-from of the shipped model needs its tensors
+    for path in sorted((REPO / "config" / "short_runs").glob("[bc]_*.yaml")):  # the comparison's rows
+        assert load_train_config(path).max_iters == default.max_iters  # --iters scales them alike
+    for path in sorted((REPO / "config" / "short_runs").glob("ft_*.yaml")):  # the diagnostic pair
+        assert load_train_config(path).model == default.model
 
 
 def test_cache_default_follows_pn_cache(monkeypatch, tmp_path):

@@ -105,6 +105,29 @@ def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
     assert ref["reference_boxes"] == 45 and 0 <= ref["found"] <= ref["detections"]  # 46 boxes, 1 refrigerator
 
 
+def _shipped_has_camera_head() -> bool:
+    from perspectivenet_core.engine.checkpoint import read_metadata
+
+    return bool(read_metadata(default_checkpoint_path()).config.get("camera_head"))
+
+
+#: Until a model of config/train_default.yaml ships (issue #11), the shipped one has no camera head.
+NEEDS_CAMERA_HEAD = pytest.mark.skipif(not _shipped_has_camera_head(),
+                                       reason="the shipped model has no camera head (issue #11: not shipped yet)")
+
+
+def test_the_default_node_refuses_a_shipped_model_without_camera_head(graph):
+    """`ros2 run perspectivenet_ros detector` with no parameters and a camera-less model: refused, saying why."""
+    if _shipped_has_camera_head():
+        pytest.skip("the shipped model has a camera head: see the publishing test below")
+    from perspectivenet_ros.detector_node import DetectorNode
+    from perspectivenet_ros.params import ParameterError
+
+    with pytest.raises(ParameterError, match="'gravity_source' = 'model' but this model has no camera head"):
+        DetectorNode(context=graph.context)
+
+
+@NEEDS_CAMERA_HEAD
 def test_shipped_model_estimates_its_own_camera():
     """The node's default gravity_source (model) needs the camera head: the shipped model has it."""
     predictor = Predictor.from_checkpoint()
@@ -114,6 +137,7 @@ def test_shipped_model_estimates_its_own_camera():
     assert abs(dets.pitch - rec.pitch) < np.radians(10) and abs(dets.roll - rec.roll) < np.radians(10)
 
 
+@NEEDS_CAMERA_HEAD
 @pytest.mark.slow
 def test_detector_with_no_parameters_publishes_boxes_for_the_sample_bag(graph):
     """`ros2 run perspectivenet_ros detector` as it is (shipped model, learned camera, best-effort input)."""
