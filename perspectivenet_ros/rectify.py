@@ -19,6 +19,8 @@ from .conversions import BadInputError, CameraModel
 
 PINHOLE_MODELS = ("plumb_bob", "rational_polynomial")
 FISHEYE_MODELS = ("equidistant",)
+#: Coefficient counts OpenCV's pinhole models take (k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4 [τx τy]]]]).
+PINHOLE_COEFFICIENTS = (4, 5, 8, 12, 14)
 #: Distinct CameraInfos whose maps are kept (a stream has one; this bounds memory if it changes).
 CACHE_SIZE = 4
 
@@ -51,6 +53,10 @@ class Rectifier:
         size = (camera.width, camera.height)
         model = camera.distortion_model.lower()
         if model in PINHOLE_MODELS:
+            if camera.D.size not in PINHOLE_COEFFICIENTS:  # OpenCV would fail with an assertion per frame
+                raise BadInputError(f"{camera.distortion_model} distortion needs "
+                                    f"{', '.join(map(str, PINHOLE_COEFFICIENTS))} coefficients; got "
+                                    f"{camera.D.size} ({camera.D.tolist()})", "bad_camera_info")
             map1, map2 = cv2.initUndistortRectifyMap(camera.K, camera.D, None, K_new, size, cv2.CV_16SC2)
         elif model in FISHEYE_MODELS:
             if camera.D.size < 4:

@@ -172,6 +172,15 @@ def test_unknown_distortion_model_is_refused():
         Rectifier().rectify(np.zeros((48, 64, 3), np.uint8), camera)
 
 
+@pytest.mark.parametrize("D", [[0.1, 0.01, 0.0], [0.1] * 6])
+def test_a_distortion_opencv_cannot_take_is_a_clear_camera_info_problem(D):
+    """3 plumb_bob coefficients: one BadInputError (a throttled warning in the node), not an OpenCV assertion."""
+    camera = camera_from_info(camera_info(K, 64, 48, header(0), D=D))
+    with pytest.raises(BadInputError, match=f"needs 4, 5, 8, 12, 14 coefficients; got {len(D)}") as error:
+        Rectifier().rectify(np.zeros((48, 64, 3), np.uint8), camera)
+    assert error.value.kind == "bad_camera_info"
+
+
 def test_gravity_from_imu_in_the_optical_frame():
     level = gravity_from_imu(imu([0.0, -9.81, 0.0], header(0)))
     np.testing.assert_allclose(level, (0.0, 0.0), atol=1e-12)
