@@ -40,6 +40,7 @@ from perspectivenet_core.data.bag import BagError, iter_messages
 from perspectivenet_core.predictor import default_checkpoint_path
 
 from . import replay as replay_tool
+from .model import has_camera_head
 from .recorder import EVAL_SUFFIX, BagRecorder, evaluate_bag
 from .runners import OVERLAY_TOPIC
 
@@ -187,7 +188,7 @@ def run_real(out: Path, *, folder: Path = REAL_DIR, through: str = "node", model
     _clean(out)
     records = _load_real(folder)
     predictor = Predictor.from_checkpoint(model)
-    if pitch_deg is None and predictor.model.camera_head is None:
+    if pitch_deg is None and not has_camera_head(predictor):
         pitch_deg = TYPICAL_PITCH_DEG
     gravity = "model" if pitch_deg is None else "fixed"
     said = "the model's learned camera" if pitch_deg is None else f"fixed pitch {pitch_deg:g} deg, roll 0"
@@ -225,10 +226,10 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
     from torchvision.ops import box_iou
 
     per_photo = []
+    pitch = None if pitch_deg is None else float(np.radians(pitch_deg))
     for d in sorted(p for p in folder.iterdir() if (p / "img.jpg").is_file() and (p / "detections.json").is_file()):
         refs = [r for r in json.loads((d / "detections.json").read_text()) if r["class"] in predictor.class_names]
         bgr = cv2.imread(str(d / "img.jpg"))
-        pitch = None if pitch_deg is None else float(np.radians(pitch_deg))
         dets = predictor.predict(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), np.loadtxt(d / "cam_K.txt").reshape(3, 3),
                                  pitch=pitch, roll=None if pitch is None else 0.0)
         found, taken = 0, set()

@@ -104,6 +104,8 @@ SPECS: dict[str, Spec] = {
 assert set(SPECS) == {f.name for f in dataclasses.fields(DetectorParams)}
 
 
+#: The defaults (their types are the declared ones).
+DEFAULTS = DetectorParams()
 #: Parameters whose value ROS may parse into another type than declared (see the module doc).
 DYNAMIC = frozenset({"class_filter"} | {n for n, s in SPECS.items() if s.bools}
                     | {f.name for f in dataclasses.fields(DetectorParams) if f.type == "float"})
@@ -135,7 +137,7 @@ def normalise(name: str, value):
         return value
     if spec.bools and isinstance(value, bool):
         return spec.bools[0] if value else spec.bools[1]
-    if isinstance(getattr(DetectorParams(), name, None), float) and isinstance(value, int) \
+    if isinstance(getattr(DEFAULTS, name, None), float) and isinstance(value, int) \
             and not isinstance(value, bool):
         return float(value)
     if name == "class_filter":
@@ -154,7 +156,7 @@ def check(name: str, value) -> str | None:
     if spec is None:
         return None
     value = normalise(name, value)
-    default = getattr(DetectorParams(), name)
+    default = getattr(DEFAULTS, name)
     if isinstance(default, float) and (isinstance(value, bool) or not isinstance(value, float)):
         return f"parameter '{name}' = {value!r} must be a number"
     if name == "class_filter" and not (isinstance(value, list) and all(isinstance(v, str) for v in value)):

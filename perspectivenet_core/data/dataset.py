@@ -35,7 +35,8 @@ import torch
 from torch import Tensor
 
 from ..categories import CLASS_TO_ID, CLASSES, typical_extents
-from ..geometry import FLIP_POINT_ORDER, clip_boxes2d, flip_annotation, normalize_points, scale_intrinsics, scale_points
+from ..geometry import (clip_boxes2d, flip_annotation, flip_boxes2d, flip_perspective_points, normalize_points,
+                        scale_intrinsics, scale_points)
 from .omni3d_json import read_dataset
 from .records import ImageRecord
 
@@ -230,9 +231,8 @@ def template_centres(records: Sequence[ImageRecord], num_templates: int,
             if (box[0, 2:] <= box[0, :2]).any():
                 continue
             norm = np.clip(normalize_points(pts[None], box)[0], *value_range)
-            mirrored = norm.copy()
-            mirrored[:, 0] = 1.0 - mirrored[:, 0]  # u → W − 1 − u flips the extended box too
-            mirrored = mirrored[list(FLIP_POINT_ORDER)]  # corner names swap as under flip_perspective_points
+            flipped = flip_perspective_points(pts[None], float(rec.width))  # as the flip augmentation
+            mirrored = np.clip(normalize_points(flipped, flip_boxes2d(box, float(rec.width)))[0], *value_range)
             per_class[CLASS_TO_ID[o.category]] += [norm, mirrored]
     everything = [p for sets in per_class for p in sets]
     fallback = np.mean(everything, 0) if everything else np.full((9, 2), 0.5)

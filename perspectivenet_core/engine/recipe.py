@@ -78,8 +78,8 @@ class Stage:
     init_from: str | None = None
 
 
-#: The shipped model's training: one run of the pretrained network (the earlier from-scratch model
-#: needed a second, fine-tuning stage; FINETUNE_CONFIG is now the users' fine-tuning config).
+#: The default model's training: one run of the pretrained network (the model shipped today came
+#: from the earlier two-stage from-scratch recipe; FINETUNE_CONFIG keeps its network for fine-tuning).
 STAGES = (Stage("default", DEFAULT_CONFIG),)
 TINY_STAGES = (Stage("default", "tiny"), Stage("default_ft", "tiny", init_from="default"))
 
@@ -97,16 +97,18 @@ class Evaluation:
     """One test evaluation of the selected model: split, folder in the run and in docs/results/, gravity."""
 
     split: str
-    folder: str
-    published: str
+    published: str  # its folder in docs/results/; in the run folder it is eval_<published>
     gravity: str = "gt"  # "gt": the ground truth's pitch/roll (the paper's Table 1 'w/ cam'); "model": the camera head
+
+    @property
+    def folder(self) -> str:
+        return f"eval_{self.published}"
 
 
 #: The evaluations: both of the paper's Table 1 rows on the test split (ground-truth gravity and
 #: the learned camera), and the camera size never used in training.
-EVALS = (Evaluation("test", "eval_test", "test"),
-         Evaluation("test", "eval_test_learned_camera", "test_learned_camera", gravity="model"),
-         Evaluation("test_730x530", "eval_test_730x530", "test_730x530"))
+EVALS = (Evaluation("test", "test"), Evaluation("test", "test_learned_camera", gravity="model"),
+         Evaluation("test_730x530", "test_730x530"))
 #: Each stage's evaluation on the validation split (model selection), in its run folder.
 VAL_EVAL = "eval_val"
 #: The eval step's choice, in ``CACHE/runs/`` (and copied to docs/results/).

@@ -113,10 +113,8 @@ def summarize_matches(pred_points: np.ndarray, gt_points: np.ndarray, pred_boxes
     pts = perspective_point_errors(pred_points, gt_points)
     box = box_errors(pred_boxes, gt_boxes)
     per_pair = pts.mean(1)
-    sym_points = best_relabelled_points(pred_points, gt_points, turns.astype(np.float64)) if n \
-        else gt_points
-    yaw_sym = np.degrees(symmetric_yaw_error(pred_boxes[:, 6], gt_boxes[:, 6], turns.astype(np.float64))) if n \
-        else np.zeros(0)
+    sym_points = best_relabelled_points(pred_points, gt_points, turns.astype(np.float64))
+    yaw_sym = np.degrees(symmetric_yaw_error(pred_boxes[:, 6], gt_boxes[:, 6], turns.astype(np.float64)))
     counts, _ = np.histogram(per_pair, bins=PP_HIST_EDGES)
     out: dict = {
         "n_pairs": int(n),

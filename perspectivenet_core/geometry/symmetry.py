@@ -11,6 +11,8 @@ its vertical axis, so its corners are the same points under other names::
     half turn     (cx, cy, cz, dx, dy, dz, yaw + π)            corners a b c d e f g h ← c d a b g h e f
     quarter turn  (cx, cy, cz, dz, dy, dx, yaw + π/2)          corners a b c d e f g h ← d a b c h e f g
 
+(a half turn is two quarter turns, :data:`QUARTER_TURN` applied twice).
+
 (``a ← c`` reads: the relabelled box's corner a is the original's corner c.) The yaw is
 wrapped to [−π, π). :func:`relabellings` pads every object to :data:`MAX_TURNS` labellings by
 repeating its own, so a minimum over the last-but-one axis is a minimum over the object's
@@ -32,8 +34,6 @@ MAX_TURNS = 4
 TURNS = (1, 2, 4)
 #: Corner permutation of one quarter turn (yaw + π/2, dx ↔ dz): new corner i = old corner QUARTER[i].
 QUARTER_TURN = (3, 0, 1, 2, 7, 4, 5, 6)
-#: Corner permutation of a half turn (yaw + π): new corner i = old corner HALF[i].
-HALF_TURN = (2, 3, 0, 1, 6, 7, 4, 5)
 
 
 def _quarter_steps(turns: Tensor) -> Tensor:
@@ -78,13 +78,17 @@ def relabellings(boxes: Tensor, points: Tensor, turns: Tensor) -> tuple[Tensor, 
     out[..., 3] = torch.where(odd, boxes[:, None, 5], boxes[:, None, 3])
     out[..., 5] = torch.where(odd, boxes[:, None, 3], boxes[:, None, 5])
     out[..., 6] = wrap_angle(boxes[:, None, 6] + q.to(boxes.dtype) * (math.pi / 2))
-    return out, relabel_points(points, turns)
+    return out, _permuted_points(points, q)
 
 
 @numpy_io
 def relabel_points(points: Tensor, turns: Tensor) -> Tensor:
     """The perspective points [centre, a … h] of every labelling (:func:`relabellings`): Tensor[N, 4, 9, 2]."""
-    perm = _point_permutation(_quarter_steps(turns.reshape(-1)))  # (N, 4, 9)
+    return _permuted_points(points, _quarter_steps(turns.reshape(-1)))
+
+
+def _permuted_points(points: Tensor, quarters: Tensor) -> Tensor:
+    perm = _point_permutation(quarters)  # (N, 4, 9)
     return torch.gather(points[:, None].expand(-1, MAX_TURNS, -1, -1), 2,
                         perm[..., None].expand(-1, -1, -1, points.shape[-1]))
 

@@ -124,7 +124,7 @@ class ModelConfig:
     # --- losses
     use_pp_loss: bool = True  # L_pp on (False: S4, S6)
     use_consistency_loss: bool = True  # L_p and L_proj once set_consistency_losses(True) (False: S5, S6)
-    symmetry_aware: bool = False  # 3D-side losses take the best of the GT's equivalent relabellings (categories.SYMMETRY); False: the paper's fixed order
+    symmetry_aware: bool = False  # 3D-side losses take the best of the GT's equivalent relabellings (categories.SYMMETRY_TURNS); False: the paper's fixed order
     loss: LossConfig = field(default_factory=LossConfig)  # weights of every loss term
 
     def __post_init__(self) -> None:

@@ -100,7 +100,8 @@ class PerspectiveRoIHeads(RoIHeads):
             templates, weights = self.pp_predictor.mixture(f_pp)  # (N, C, K, 9, 2), (N, C, K)
             w_sel = weights[idx, classes]  # the selected class's mixture: (N, K)
             out["points"] = torch.einsum("nk,nkpd->npd", w_sel, templates[idx, classes])  # (N, 9, 2)
-            self.last_stats["template_entropy"] = float(mixture_entropy(w_sel.detach()))
+            if self.training:  # a training-log figure; inference skips the host sync
+                self.last_stats["template_entropy"] = float(mixture_entropy(w_sel.detach()))
         elif self.heatmap_branch is not None:
             ext = [_extend(r) for r in rois]
             logits, points, f_pp = self.heatmap_branch(self.heatmap_roi_pool(features, ext, image_shapes))

@@ -170,7 +170,8 @@ def test_template_centres_are_per_class_modes_of_the_gt_point_sets(make_record):
     assert centres.min() >= -0.5 and centres.max() <= 1.5
     # K = 1: the centre is the mean of the class's sets and their mirror images (the flip augmentation)
     one = template_centres(recs, 1, (-0.5, 1.5))
-    o = next(o for r in recs for o in r.objects if not o.ignore)
+    kept = [o for r in recs for o in r.objects if not o.ignore]
+    o = max(kept, key=lambda x: sum(y.category == x.category for y in kept))  # the class with most objects
     sets = [np.clip(normalize_points(np.asarray(x.points)[None], np.asarray(x.box2d)[None])[0], -0.5, 1.5)
             for r in recs for x in r.objects if x.category == o.category and not x.ignore]
     mirrored = [np.stack([1.0 - p[:, 0], p[:, 1]], -1)[list(FLIP_POINT_ORDER)] for p in sets]
