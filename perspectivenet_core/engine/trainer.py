@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -45,6 +46,8 @@ from .state import load_state, rng_state, save_state, set_rng_state
 #: Called as ``hook(model, iteration)`` (unwrapped model, steps done) → flat metrics to log.
 EvalHook = Callable[[nn.Module, int], dict[str, float]]
 
+#: State-dict prefix of the camera head (a fine-tune may add one: :meth:`Trainer.init_weights`).
+CAMERA_HEAD_PREFIX = "camera_head."
 LOG_FILE, LAST_FILE, STATE_FILE, FINAL_FILE, CURVES_FILE = (
     "log.jsonl", "last.safetensors", "train_state.safetensors", "model.safetensors", "curves.png")
 
@@ -175,15 +178,23 @@ class Trainer:
     def init_weights(self, path: str | Path) -> None:
         """Start from the weights of checkpoint ``path`` (fine-tuning); optimizer and iteration start afresh.
 
-        The checkpoint must hold this config's architecture (same tensor names and shapes);
-        the class mean sizes stay those of this run's training data.
+        The checkpoint must hold this config's architecture (same tensor names and shapes),
+        with one exception: a run with ``camera_head: true`` may start from a checkpoint
+        without one (it learns the camera on top of a trained detector); the camera head then
+        keeps its fresh initialisation. The class mean sizes stay those of this run's training data.
         Raises:
             CheckpointError: unreadable file or tensors that do not fit the model.
         """
-        state, _ = load_checkpoint(path)
+        state, meta = load_checkpoint(path)
         own = self.model.state_dict()
         if "class_mean_sizes" in own:
             state["class_mean_sizes"] = own["class_mean_sizes"]
+        if self.cfg.model.camera_head and not meta.config.get("camera_head", False):
+            added = {k: v for k, v in own.items() if k.startswith(CAMERA_HEAD_PREFIX)}
+            state.update(added)
+            if self.info.is_main:
+                print(f"init-from {path}: it has no camera head; the camera head "
+                      f"({len(added)} tensors) starts from its initialisation", file=sys.stderr)
         load_state_strict(self.model, state, path)
 
     def _truncate_log(self, iteration: int) -> None:

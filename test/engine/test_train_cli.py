@@ -110,3 +110,39 @@ def test_init_from_bad_checkpoints_are_one_line_errors_naming_the_file(synth_jso
                         str(tmp_path / "a" / "model.safetensors")]) == 2
     err = capsys.readouterr().err
     assert "model.safetensors" in err and "shape mismatch" in err
+
+
+def test_init_from_may_add_a_camera_head_and_nothing_else(synth_json, tmp_path, capsys):
+    """A detector trained without the camera head can learn the camera in a fine-tune (the shipped
+    model's last stage); every other tensor must still fit, and the head cannot be dropped."""
+    from perspectivenet_core.engine.checkpoint import load_checkpoint
+
+    common = ["--data", str(synth_json), "--device", "cpu", "--no-progress"]
+    assert main(common + ["--config", "tiny", "--iters", "1", "--out", str(tmp_path / "a")]) == 0
+    source = tmp_path / "a" / "model.safetensors"
+    weights, meta = load_checkpoint(source)
+    assert not meta.config["camera_head"] and not any(k.startswith("camera_head.") for k in weights)
+
+    cam = tmp_path / "cam.yaml"
+    cam.write_text("preset: tiny\nmax_iters: 1\nlr_steps: []\nwarmup_iters: 0\nlr: 1.0e-12\n"
+                   "model:\n  camera_head: true\n")
+    capsys.readouterr()
+    assert main(common + ["--config", str(cam), "--out", str(tmp_path / "b"), "--init-from", str(source)]) == 0
+    assert "has no camera head; the camera head (4 tensors) starts from its initialisation" in capsys.readouterr().err
+    tuned, tuned_meta = load_checkpoint(tmp_path / "b" / "model.safetensors")
+    assert tuned_meta.config["camera_head"]
+    added = sorted(set(tuned) - set(weights))
+    assert added and all(k.startswith("camera_head.") for k in added)
+    differ = [k for k in weights if not torch.allclose(tuned[k], weights[k], atol=1e-8, rtol=0)]
+    assert differ == [], differ[:5]  # the detector is the source's
+
+    # Back from a camera-head model to one without: its camera tensors are unexpected, an error.
+    assert main(common + ["--config", "tiny", "--iters", "1", "--out", str(tmp_path / "c"),
+                          "--init-from", str(tmp_path / "b" / "model.safetensors")]) == 2
+    err = capsys.readouterr().err
+    assert "unexpected 4: camera_head." in err
+    # Adding the head does not excuse another mismatch.
+    wide = tmp_path / "wide.yaml"
+    wide.write_text(cam.read_text() + "  fc_dim: 32\n")
+    assert main(common + ["--config", str(wide), "--out", str(tmp_path / "d"), "--init-from", str(source)]) == 2
+    assert "shape mismatch" in capsys.readouterr().err
