@@ -17,6 +17,8 @@ from typing import Any, Literal, get_args
 
 BackboneName = Literal["resnet18", "resnet34", "resnet50", "resnet101", "mobilenet_v3_large", "efficientnet_lite0"]
 NormName = Literal["gn", "bn", "frozen_bn"]
+#: The single switch of L_p and L_proj in checkpoints written before each had its own (read as both).
+LEGACY_CONSISTENCY_KEY = "use_consistency_loss"
 PPBranch = Literal["template", "heatmap", "none"]
 Fusion = Literal["gate", "sum", "hard_gate", "none"]
 
@@ -122,8 +124,9 @@ class ModelConfig:
     roll_bins: int = 4  # camera roll bins
 
     # --- losses
-    use_pp_loss: bool = True  # L_pp on (False: S4, S6)
-    use_consistency_loss: bool = True  # L_p and L_proj once set_consistency_losses(True) (False: S5, S6)
+    use_pp_loss: bool = True  # L_pp on (False: S1, S6, which have no perspective-point branch)
+    use_perspective_loss: bool = True  # L_p = L_d1 + L_d2 + L_grav once set_consistency_losses(True) (False: S1, S4, S6)
+    use_proj_loss: bool = True  # L_proj once set_consistency_losses(True) (False: S5, S6)
     symmetry_aware: bool = False  # 3D-side losses take the best of the GT's equivalent relabellings (categories.SYMMETRY_TURNS); False: the paper's fixed order
     loss: LossConfig = field(default_factory=LossConfig)  # weights of every loss term
 
@@ -145,8 +148,8 @@ class ModelConfig:
                              "there are no perspective features to fuse (use fusion='none')")
         if self.pp_branch == "none" and self.use_pp_loss:
             raise ValueError("ModelConfig.pp_branch='none' contradicts use_pp_loss=True: no points to supervise")
-        if self.pp_branch == "none" and self.use_consistency_loss:
-            raise ValueError("ModelConfig.pp_branch='none' contradicts use_consistency_loss=True: "
+        if self.pp_branch == "none" and self.use_perspective_loss:
+            raise ValueError("ModelConfig.pp_branch='none' contradicts use_perspective_loss=True: "
                              "L_p needs predicted perspective points")
         if self.backbone_weights == IMAGENET and self.backbone != "efficientnet_lite0":
             raise ValueError(f"ModelConfig.backbone_weights={IMAGENET!r} is offered for backbone='efficientnet_lite0' "
@@ -234,6 +237,11 @@ class ModelConfig:
     def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
         """Inverse of :meth:`to_dict`; unknown keys raise ``ValueError`` naming them."""
         known = {f.name for f in dataclasses.fields(cls)}
+        if LEGACY_CONSISTENCY_KEY in data:  # checkpoints before L_p and L_proj had a switch each
+            data = dict(data)
+            both = data.pop(LEGACY_CONSISTENCY_KEY)
+            for key in ("use_perspective_loss", "use_proj_loss"):
+                data.setdefault(key, both)
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"ModelConfig.from_dict: unknown keys {unknown}")
@@ -248,18 +256,24 @@ class ModelConfig:
 def ablation(name: str, base: ModelConfig | None = None) -> ModelConfig:
     """Configuration of one ablation row of the paper's table, built on ``base`` (default: paper).
 
-    S1: no perspective branch (projected centre as a 2D offset in the RoI, as CooP);
+    The paper's definitions (Table 3 and §4.4):
+
+    S1: no perspective-point branch: the projected 3D centre is a 2D offset in the RoI (as CooP);
+        with no points there is no L_pp and no L_p, and L_proj (the projected 3D box against the
+        GT points) stays;
     S2: fusion without the gate (sum); S3: hard 0/1 gate (straight-through);
-    S4: no L_pp; S5: no consistency losses (L_p, L_proj); S6: none of L_pp, L_p, L_proj.
+    S4: no perspective loss L_p (L_d1 + L_d2 + L_grav); S5: no consistency loss L_proj;
+    S6: no perspective branch at all, so none of L_pp, L_p and L_proj (S1 without L_proj).
     """
     base = ModelConfig.paper() if base is None else base
+    no_branch = dict(pp_branch="none", fusion="none", use_pp_loss=False, use_perspective_loss=False)
     changes: dict[str, dict[str, Any]] = {
-        "S1": dict(pp_branch="none", fusion="none", use_pp_loss=False, use_consistency_loss=False),
+        "S1": no_branch,
         "S2": dict(fusion="sum"),
         "S3": dict(fusion="hard_gate"),
-        "S4": dict(use_pp_loss=False),
-        "S5": dict(use_consistency_loss=False),
-        "S6": dict(use_pp_loss=False, use_consistency_loss=False),
+        "S4": dict(use_perspective_loss=False),
+        "S5": dict(use_proj_loss=False),
+        "S6": dict(no_branch, use_proj_loss=False),
     }
     if name not in changes:
         raise ValueError(f"ablation name {name!r}; expected one of {ABLATIONS}")

@@ -239,7 +239,8 @@ def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None, *,
         distance_coder=BinResidualCoder(*cfg.distance_range, cfg.distance_bins),
         yaw_coder=BinResidualCoder(-torch.pi, torch.pi, cfg.yaw_bins, periodic=True),
         weights=cfg.loss,
-        switches=LossSwitches(use_pp_loss=cfg.use_pp_loss, use_consistency_loss=cfg.use_consistency_loss,
+        switches=LossSwitches(use_pp_loss=cfg.use_pp_loss, use_perspective_loss=cfg.use_perspective_loss,
+                              use_proj_loss=cfg.use_proj_loss,
                               symmetry_turns=_symmetry_turns(cfg) if cfg.symmetry_aware else None),
     )
     transform = ResizeTransform(cfg.min_size, cfg.max_size, list(cfg.image_mean), list(cfg.image_std))

@@ -41,7 +41,8 @@ class LossSwitches:
     """Which optional losses the heads compute."""
 
     use_pp_loss: bool  # L_pp
-    use_consistency_loss: bool  # L_p and L_proj (once enabled by set_consistency_losses)
+    use_perspective_loss: bool  # L_p = L_d1 + L_d2 + L_grav (once enabled by set_consistency_losses)
+    use_proj_loss: bool  # L_proj (once enabled by set_consistency_losses)
     symmetry_turns: Tensor | None = None  # (C,) order of symmetry per class: the 3D-side targets take the best labelling; None: fixed order
 
 
@@ -149,10 +150,10 @@ class PerspectiveRoIHeads(RoIHeads):
         elif self.switches.use_pp_loss and "points" in out:
             target = normalize_points(gt_points, boxes)
             losses["loss_pp"] = w.pp * L.perspective_point_loss(out["points"], target)
-        if self.switches.use_consistency_loss and self.consistency_enabled:
-            if "points" in out:
-                d1, d2, grav = L.perspective_consistency_losses(out["points"], boxes, K, pitch, roll)
-                losses.update(loss_d1=w.d1 * d1, loss_d2=w.d2 * d2, loss_grav=w.grav * grav)
+        if self.consistency_enabled and self.switches.use_perspective_loss and "points" in out:
+            d1, d2, grav = L.perspective_consistency_losses(out["points"], boxes, K, pitch, roll)
+            losses.update(loss_d1=w.d1 * d1, loss_d2=w.d2 * d2, loss_grav=w.grav * grav)
+        if self.consistency_enabled and self.switches.use_proj_loss:
             losses["loss_proj"] = w.proj * L.projection_loss(out["boxes3d"], gt_points, boxes, K, pitch, roll)
         return losses
 

@@ -92,14 +92,16 @@ def test_gradients_reach_every_branch(images):
 
 
 @pytest.mark.parametrize("name, absent_params, absent_losses", [
-    ("S1", ("roi_heads.pp_", "roi_heads.fusion.gate", "roi_heads.heatmap"), ("loss_pp", "loss_d1", "loss_d2", "loss_grav", "loss_proj")),
+    ("S1", ("roi_heads.pp_", "roi_heads.fusion.gate", "roi_heads.heatmap"), ("loss_pp", "loss_d1", "loss_d2", "loss_grav")),
     ("S2", ("roi_heads.fusion.gate",), ()),
     ("S3", (), ()),
-    ("S4", (), ("loss_pp",)),
-    ("S5", (), ("loss_d1", "loss_d2", "loss_grav", "loss_proj")),
-    ("S6", (), ("loss_pp", "loss_d1", "loss_d2", "loss_grav", "loss_proj")),
+    ("S4", (), ("loss_d1", "loss_d2", "loss_grav")),
+    ("S5", (), ("loss_proj",)),
+    ("S6", ("roi_heads.pp_", "roi_heads.fusion.gate", "roi_heads.heatmap"),
+     ("loss_pp", "loss_d1", "loss_d2", "loss_grav", "loss_proj")),
 ])
 def test_ablation_switches_remove_their_part(images, name, absent_params, absent_losses):
+    """Each row lacks exactly its parameters and loss terms; every other term of the full model is there."""
     model = build_model(ablation(name, ModelConfig.tiny()))
     names = [n for n, _ in model.named_parameters()]
     for prefix in absent_params:
@@ -108,9 +110,10 @@ def test_ablation_switches_remove_their_part(images, name, absent_params, absent
     model.roi_heads.fusion.register_forward_hook(lambda m, i, o: gates.append(o[1]))
     targets = [make_target(), make_target()]
     losses = _train_losses(model, images, targets)
-    assert not set(absent_losses) & set(losses)
+    full = _train_losses(build_model(ModelConfig.tiny()), images, targets)
+    assert set(losses) == set(full) - set(absent_losses) | ({"loss_offset"} if name in ("S1", "S6") else set())
     assert all(torch.isfinite(v) for v in losses.values())
-    if name == "S1":
+    if name in ("S1", "S6"):
         assert "loss_offset" in losses
         assert gates == [None]
     if name == "S2":
