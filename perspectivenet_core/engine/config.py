@@ -50,6 +50,7 @@ class TrainConfig:
     grad_clip_norm: float | None = 10.0  # clip the global gradient norm (None: no clipping)
     consistency_from: int | None = None  # iteration where L_p, L_proj join; None: the second lr step
     init_from: str | None = None  # checkpoint whose weights start a NEW run (fine-tuning; not a resume)
+    init_partial: bool = False  # init_from may differ in whole parts: its extra tensors are dropped, missing ones start fresh (ablations)
     # --- bookkeeping ---
     seed: int = 0  # data order, augmentation and RoI sampling all derive from it
     checkpoint_every: int = 500  # write last.safetensors + train_state.safetensors every N iterations

@@ -179,7 +179,8 @@ class Trainer:
         """Start from the weights of checkpoint ``path`` (fine-tuning); optimizer and iteration start afresh.
 
         The checkpoint must hold this config's architecture (same tensor names and shapes),
-        with one exception: a run with ``camera_head: true`` may start from a checkpoint
+        unless ``init_partial`` (an ablation row started from the full model: tensors it lacks
+        are dropped, tensors it adds start fresh, shared names must still fit), and with one exception: a run with ``camera_head: true`` may start from a checkpoint
         without one (it learns the camera on top of a trained detector); the camera head then
         keeps its fresh initialisation. The class mean sizes stay those of this run's training data.
         Raises:
@@ -189,7 +190,15 @@ class Trainer:
         own = self.model.state_dict()
         if "class_mean_sizes" in own:
             state["class_mean_sizes"] = own["class_mean_sizes"]
-        if self.cfg.model.camera_head and not meta.config.get("camera_head", False):
+        if self.cfg.init_partial:  # an ablation row from the full model's weights: same names must fit
+            dropped = sorted(set(state) - set(own))
+            fresh = sorted(set(own) - set(state))
+            state = {k: v for k, v in state.items() if k in own}
+            state.update({k: own[k] for k in fresh})
+            if self.info.is_main:
+                print(f"init-from {path} (partial): {len(dropped)} tensors dropped, {len(fresh)} start from "
+                      f"their initialisation", file=sys.stderr)
+        elif self.cfg.model.camera_head and not meta.config.get("camera_head", False):
             added = {k: v for k, v in own.items() if k.startswith(CAMERA_HEAD_PREFIX)}
             state.update(added)
             if self.info.is_main:

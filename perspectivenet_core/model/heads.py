@@ -174,14 +174,18 @@ class Box3dPredictor(nn.Module):
         super().__init__()
         self.splits = {"dist_logits": distance_bins, "dist_res": distance_bins, "yaw_logits": yaw_bins,
                        "yaw_res": yaw_bins, "size": 3}
-        if center_offset:
-            self.splits["offset"] = 2
         self.num_classes = num_classes
         self.fc = nn.Linear(in_channels, num_classes * sum(self.splits.values()))
+        # A layer of its own, so that the outputs every row shares keep their tensors (ablations start
+        # from the full model's weights).
+        self.offset = nn.Linear(in_channels, num_classes * 2) if center_offset else None
 
     def forward(self, x: Tensor) -> dict[str, Tensor]:
         out = self.fc(x).view(x.shape[0], self.num_classes, sum(self.splits.values()))
-        return dict(zip(self.splits, out.split(list(self.splits.values()), dim=-1)))
+        result = dict(zip(self.splits, out.split(list(self.splits.values()), dim=-1)))
+        if self.offset is not None:
+            result["offset"] = self.offset(x).view(x.shape[0], self.num_classes, 2)
+        return result
 
 
 class CameraHead(nn.Module):

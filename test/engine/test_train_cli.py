@@ -146,3 +146,32 @@ def test_init_from_may_add_a_camera_head_and_nothing_else(synth_json, tmp_path, 
     wide.write_text(cam.read_text() + "  fc_dim: 32\n")
     assert main(common + ["--config", str(wide), "--out", str(tmp_path / "d"), "--init-from", str(source)]) == 2
     assert "shape mismatch" in capsys.readouterr().err
+
+
+def test_init_partial_starts_an_ablation_row_from_the_full_models_weights(synth_json, tmp_path, capsys):
+    """S6 has no perspective branch: from the full model its branch tensors are dropped, its offset
+    head starts fresh, everything shared is the full model's."""
+    from perspectivenet_core.engine.checkpoint import load_checkpoint
+    from perspectivenet_core.engine.config import TrainConfig
+    from perspectivenet_core.model.config import ablation
+
+    common = ["--data", str(synth_json), "--device", "cpu", "--no-progress"]
+    assert main(common + ["--config", "tiny", "--iters", "1", "--out", str(tmp_path / "full")]) == 0
+    source = tmp_path / "full" / "model.safetensors"
+    weights, _ = load_checkpoint(source)
+    base = TrainConfig.tiny()
+    row = dict(base.to_dict(), max_iters=1, lr_steps=[], warmup_iters=0, lr=1e-12,
+               model=ablation("S6", base.model).to_dict())
+    path = tmp_path / "s6.json"
+    path.write_text(json.dumps(row))
+    assert main(common + ["--config", str(path), "--out", str(tmp_path / "strict"), "--init-from", str(source)]) == 2
+    assert "unexpected" in capsys.readouterr().err  # without init_partial: an error, as before
+    path.write_text(json.dumps(dict(row, init_partial=True)))
+    assert main(common + ["--config", str(path), "--out", str(tmp_path / "s6"), "--init-from", str(source)]) == 0
+    assert "(partial): " in capsys.readouterr().err
+    tuned, _ = load_checkpoint(tmp_path / "s6" / "model.safetensors")
+    shared = set(tuned) & set(weights)
+    assert any(k.startswith("roi_heads.pp_") for k in weights) and not any(k.startswith("roi_heads.pp_") for k in tuned)
+    assert set(tuned) - set(weights)  # the offset head S6 adds
+    differ = [k for k in shared if not torch.allclose(tuned[k], weights[k], atol=1e-8, rtol=0)]
+    assert differ == [], differ[:5]
