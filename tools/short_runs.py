@@ -28,7 +28,7 @@ ROWS = (
     ("b_pretrained", "config/short_runs/b_pretrained.yaml",
      "ImageNet EfficientNet-Lite0-FPN + camera head; paper's targets and schedule"),
     ("c_symmetry", "config/short_runs/c_symmetry.yaml", "+ symmetry-aware targets"),
-    ("d_full", "config/train_default.yaml",
+    ("d_full", "config/train_lite.yaml",
      "+ consistency losses from 40 %, data-initialised templates in (-0.5, 1.5), photometric randomisation"),
 )
 

@@ -9,10 +9,12 @@ Steps (each prints the command it runs; every step may be rerun):
    if missing. A split is generated into ``.NAME.tmp`` and renamed when complete, so an
    interrupted generation restarts cleanly.
 2. ``train``: the :data:`STAGES` in order, each ``perspectivenet-train --config ...`` on its
-   own ``CACHE/runs/NAME`` folder: today one, ``default`` (``config/train_default.yaml``: the
-   ImageNet-pretrained EfficientNet-Lite0 network). A stage may start from an earlier one's
-   final weights (``Stage.init_from``, passed as ``--init-from``). Each is resumable
-   (rerunning continues where it stopped); a finished stage is left as it is.
+   own ``CACHE/runs/NAME`` folder: ``compact`` (``config/train_compact.yaml``, from random
+   weights), ``compact_ft`` (``config/train_compact_ft.yaml``) and ``default``
+   (``config/train_default.yaml``: the camera head, symmetry-aware targets, the consistency
+   losses and photometric randomisation on top of the trained detector). A stage starts from
+   the previous one's final weights (``Stage.init_from``, passed as ``--init-from``). Each is
+   resumable (rerunning continues where it stopped); a finished stage is left as it is.
 3. ``eval``: model selection, then the test evaluation. Each stage's final model is evaluated
    on ``val`` (``runs/NAME/eval_val/``); the best validation mAP@0.15 (main classes) is chosen
    (``runs/selected.json``; a tie goes to the later stage), and only that model is evaluated
@@ -49,6 +51,10 @@ from pathlib import Path
 #: The repository checkout this module lives in (config/, docs/, perspectivenet_core/models/).
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_CONFIG = REPO / "config" / "train_default.yaml"
+COMPACT_CONFIG = REPO / "config" / "train_compact.yaml"
+COMPACT_FT_CONFIG = REPO / "config" / "train_compact_ft.yaml"
+#: The ImageNet-pretrained EfficientNet-Lite0 network (issue #11): not in the recipe until it beats it.
+LITE_CONFIG = REPO / "config" / "train_lite.yaml"
 FINETUNE_CONFIG = REPO / "config" / "train_default_finetune.yaml"
 DEFAULT_MODEL_OUT = REPO / "perspectivenet_core" / "models" / "default.safetensors"
 DEFAULT_RESULTS_OUT = REPO / "docs" / "results"
@@ -78,9 +84,10 @@ class Stage:
     init_from: str | None = None
 
 
-#: The default model's training: one run of the pretrained network (the model shipped today came
-#: from the earlier two-stage from-scratch recipe; FINETUNE_CONFIG keeps its network for fine-tuning).
-STAGES = (Stage("default", DEFAULT_CONFIG),)
+#: The default model's training: the compact detector from random weights in two stages, then the
+#: stage that adds the learned camera (FINETUNE_CONFIG is that network, for users' fine-tuning).
+STAGES = (Stage("compact", COMPACT_CONFIG), Stage("compact_ft", COMPACT_FT_CONFIG, init_from="compact"),
+          Stage("default", DEFAULT_CONFIG, init_from="compact_ft"))
 TINY_STAGES = (Stage("default", "tiny"), Stage("default_ft", "tiny", init_from="default"))
 
 
@@ -350,7 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--device", default="auto", help="training/evaluation device: cpu | cuda | auto")
     p.add_argument("--steps", type=_steps, default=STEPS, help=f"comma-separated subset of {','.join(STEPS)}")
     p.add_argument("--config", default=None, help="one training config run instead of the stages (default: "
-                   f"{DEFAULT_CONFIG.relative_to(REPO)})")
+                   + ", ".join(f"{st.name}: {Path(st.config).relative_to(REPO)}" for st in STAGES) + ")")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads for training")
     p.add_argument("--workers", type=int, default=None, help="SynthRooms processes (default: all cores)")
     p.add_argument("--model-out", type=Path, default=DEFAULT_MODEL_OUT, help="where publish copies the model")

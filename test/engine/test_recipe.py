@@ -35,24 +35,34 @@ TWO_STAGES = (recipe.Stage("default", recipe.DEFAULT_CONFIG),
 
 
 def test_committed_configs_load_and_fine_tuning_fits_the_default_network(tmp_path):
-    from perspectivenet_core.engine.config import load_train_config
+    import dataclasses
 
-    assert recipe.DEFAULT_CONFIG == REPO / "config" / "train_default.yaml"
-    assert [(s.name, s.config, s.init_from) for s in recipe.STAGES] == [("default", recipe.DEFAULT_CONFIG, None)]
-    default, finetune = load_train_config(recipe.DEFAULT_CONFIG), load_train_config(recipe.FINETUNE_CONFIG)
-    assert default.max_iters > 0 and default.model.num_classes == 30 and default.model.camera_head
-    assert default.model.backbone == "efficientnet_lite0" and default.model.symmetry_aware
-    assert 0 < default.consistency_iter < default.lr_steps[0]  # the consistency losses act over a real share
     from perspectivenet_core.engine.checkpoint import read_metadata
-
+    from perspectivenet_core.engine.config import load_train_config
     from perspectivenet_core.model.config import ModelConfig
 
+    assert recipe.DEFAULT_CONFIG == REPO / "config" / "train_default.yaml"
+    assert [(s.name, s.config, s.init_from) for s in recipe.STAGES] == [
+        ("compact", recipe.COMPACT_CONFIG, None), ("compact_ft", recipe.COMPACT_FT_CONFIG, "compact"),
+        ("default", recipe.DEFAULT_CONFIG, "compact_ft")]
+    compact, compact_ft, default, finetune = (load_train_config(p) for p in (
+        recipe.COMPACT_CONFIG, recipe.COMPACT_FT_CONFIG, recipe.DEFAULT_CONFIG, recipe.FINETUNE_CONFIG))
+    assert default.max_iters > 0 and default.model.num_classes == 30
+    assert default.model.camera_head and default.model.symmetry_aware and default.photometric > 0
+    assert 0 <= default.consistency_iter < default.lr_steps[0]  # the consistency losses act over a real share
+    # One network through the stages; the last adds the camera head (and symmetry-aware targets, a loss switch),
+    # which --init-from allows.
+    assert compact.model == compact_ft.model == dataclasses.replace(default.model, camera_head=False,
+                                                                    symmetry_aware=False)
     shipped = ModelConfig.from_dict(read_metadata(recipe.DEFAULT_MODEL_OUT).config)
-    assert finetune.model == shipped  # --init-from of the shipped model needs its tensors
+    assert finetune.model == shipped == default.model  # --init-from of the shipped model needs its tensors
+    lite = load_train_config(recipe.LITE_CONFIG)
+    assert lite.model.backbone == "efficientnet_lite0" and lite.model.symmetry_aware and lite.model.camera_head
+    assert 0 < lite.consistency_iter < lite.lr_steps[0]
     for path in sorted((REPO / "config" / "short_runs").glob("[bc]_*.yaml")):  # the comparison's rows
-        assert load_train_config(path).max_iters == default.max_iters  # --iters scales them alike
+        assert load_train_config(path).max_iters == lite.max_iters  # --iters scales them alike
     for path in sorted((REPO / "config" / "short_runs").glob("ft_*.yaml")):  # the diagnostic pair
-        assert load_train_config(path).model == default.model
+        assert load_train_config(path).model == lite.model
 
 
 def test_cache_default_follows_pn_cache(monkeypatch, tmp_path):
@@ -71,9 +81,13 @@ def test_dry_run_prints_every_command_and_writes_nothing(tmp_path, capsys):
     for split in SPLITS:
         assert f"--seed {split.seed}" in out and "--size {}x{}".format(*split.size) in out
         assert str(tmp_path / "cache" / "synthrooms" / f".{split.name}.tmp") in out
-    run = tmp_path / "cache" / "runs" / "default"
-    assert f"--config {recipe.DEFAULT_CONFIG}" in out and f"--out {run} --device cpu" in out
-    assert "--init-from" not in out
+    runs = tmp_path / "cache" / "runs"
+    run = runs / "default"
+    for stage in recipe.STAGES:
+        assert f"--config {stage.config} --data " in out and f"--out {runs / stage.name} --device cpu" in out
+    assert f"--out {runs / 'compact'} --device cpu --no-progress\n" in out  # from random weights
+    assert f"--init-from {runs / 'compact' / 'model.safetensors'}" in out
+    assert f"--init-from {runs / 'compact_ft' / 'model.safetensors'}" in out
     assert f"--gt {tmp_path / 'cache' / 'synthrooms' / 'val' / 'synthrooms.json'} --checkpoint " \
            f"{run / 'model.safetensors'} --out {run / 'eval_val'}" in out
     for ev in EVALS:

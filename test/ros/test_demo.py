@@ -105,39 +105,23 @@ def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
     assert ref["reference_boxes"] == 45 and 0 <= ref["found"] <= ref["detections"]  # 46 boxes, 1 refrigerator
 
 
-def _shipped_has_camera_head() -> bool:
+def test_shipped_model_estimates_its_own_camera():
+    """The node's default gravity_source (model) needs the camera head: the shipped model has it
+    (a camera-less model is refused: test_ros_detector.py)."""
     from perspectivenet_core.engine.checkpoint import read_metadata
 
-    return bool(read_metadata(default_checkpoint_path()).config.get("camera_head"))
-
-
-#: Until a model of config/train_default.yaml ships (issue #11), the shipped one has no camera head.
-NEEDS_CAMERA_HEAD = pytest.mark.skipif(not _shipped_has_camera_head(),
-                                       reason="the shipped model has no camera head (issue #11: not shipped yet)")
-
-
-def test_the_default_node_refuses_a_shipped_model_without_camera_head(graph):
-    """`ros2 run perspectivenet_ros detector` with no parameters and a camera-less model: refused, saying why."""
-    if _shipped_has_camera_head():
-        pytest.skip("the shipped model has a camera head: see the publishing test below")
-    from perspectivenet_ros.detector_node import DetectorNode
-    from perspectivenet_ros.params import ParameterError
-
-    with pytest.raises(ParameterError, match="'gravity_source' = 'model' but this model has no camera head"):
-        DetectorNode(context=graph.context)
-
-
-@NEEDS_CAMERA_HEAD
-def test_shipped_model_estimates_its_own_camera():
-    """The node's default gravity_source (model) needs the camera head: the shipped model has it."""
+    assert read_metadata(default_checkpoint_path()).config["camera_head"] is True
     predictor = Predictor.from_checkpoint()
     assert predictor.model.camera_head is not None
-    rec = next(iter(read_bag(demo.SAMPLE_BAG)))
-    dets = predictor.predict(rec.load_image(), rec.K)  # no pitch/roll: the learned camera
-    assert abs(dets.pitch - rec.pitch) < np.radians(10) and abs(dets.roll - rec.roll) < np.radians(10)
+    errors = []
+    for rec in read_bag(demo.SAMPLE_BAG):
+        dets = predictor.predict(rec.load_image(), rec.K)  # no pitch/roll: the learned camera
+        errors.append((abs(dets.pitch - rec.pitch), abs(dets.roll - rec.roll)))
+    pitch_err, roll_err = np.degrees(np.mean(errors, 0))
+    # Measured when it shipped: 5.7° pitch, 2.5° roll over the 20 frames (README, Results).
+    assert pitch_err < 8.0 and roll_err < 4.0, (pitch_err, roll_err)
 
 
-@NEEDS_CAMERA_HEAD
 @pytest.mark.slow
 def test_detector_with_no_parameters_publishes_boxes_for_the_sample_bag(graph):
     """`ros2 run perspectivenet_ros detector` as it is (shipped model, learned camera, best-effort input)."""
@@ -151,6 +135,7 @@ def test_detector_with_no_parameters_publishes_boxes_for_the_sample_bag(graph):
     camera = Camera(graph)
     camera.wait_connected()
     answered = boxes = 0
+    learned = Predictor.from_checkpoint()
     for rec in list(read_bag(demo.SAMPLE_BAG))[:3]:
         hdr = header(graph.next_stamp())
         image, info = rgb_to_image(rec.load_image(), hdr), camera_info(rec.K, rec.width, rec.height, hdr)
@@ -168,5 +153,7 @@ def test_detector_with_no_parameters_publishes_boxes_for_the_sample_bag(graph):
         found, _, scores, pitch, _ = boxes_from_markers(markers)
         boxes += len(found)
         assert all(s >= 0.5 for s in scores)  # the default score threshold
-        assert abs(pitch - rec.pitch) < np.radians(10)  # the camera head's pitch, not a fixed 0
+        # The pitch the boxes were placed with is the camera head's estimate for this frame (not a fixed 0).
+        assert abs(pitch - learned.predict(rec.load_image(), rec.K).pitch) < np.radians(0.5)
+        assert abs(pitch) > np.radians(3)
     assert answered == 3 and boxes >= 3
