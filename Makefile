@@ -5,7 +5,7 @@ PYTHON ?= python3
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: venv test clean demo demo-real sample-bag train-default results bench short-runs
+.PHONY: venv test clean demo demo-real sample-bag train-default results bench short-runs ablations
 
 venv: $(STAMP)
 
@@ -48,6 +48,10 @@ train-default: $(STAMP)
 # four 500-iteration runs in $$PN_CACHE/short/, their validation reports, docs/results/short_runs.md.
 short-runs: $(STAMP)
 	$(VENV)/bin/python tools/short_runs.py
+
+# The paper's ablation study on one protocol (README "Ablations"): ABLATION_ARGS e.g. --init FILE --device cuda.
+ablations: $(STAMP)
+	$(VENV)/bin/python tools/ablations.py $(ABLATION_ARGS)
 
 # The shipped model's sample-bag figures (docs/results/sample_bag.json, the regression
 # test's reference) and the README figure (docs/overlay.png).
