@@ -105,7 +105,7 @@ def bench_preset(name: str, n: int, train_n: int, checkpoint: Path | None = None
     """One preset's figures; with ``checkpoint``, its model (weights and config, from the file) instead."""
     torch.manual_seed(0)
     if checkpoint is not None:
-        from perspectivenet_core.engine.checkpoint import load_model
+        from perspectivenet_core.checkpoint import load_model
 
         pnet, meta = load_model(checkpoint)
         cfg = meta.model_config()

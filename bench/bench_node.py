@@ -54,7 +54,7 @@ FIRST_STAMP_OFFSET = 8
 
 def tiny_checkpoint(folder: Path) -> Path:
     from perspectivenet_core.categories import CLASSES
-    from perspectivenet_core.engine.checkpoint import save_checkpoint
+    from perspectivenet_core.checkpoint import save_checkpoint
     from perspectivenet_core.model.config import ModelConfig
     from perspectivenet_core.model.perspectivenet import build_model
 

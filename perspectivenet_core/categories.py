@@ -8,6 +8,7 @@ is computed from its training annotations and stored in its checkpoint.
 """
 from __future__ import annotations
 
+import colorsys
 import json
 from functools import lru_cache
 from importlib import resources
@@ -70,3 +71,9 @@ def class_id(name: str) -> int:
         return CLASS_TO_ID[name]
     except KeyError:
         raise KeyError(f"unknown class {name!r}; known classes: {', '.join(CLASSES)}") from None
+
+
+def class_color(class_index: int, alpha: float = 1.0) -> tuple[float, float, float, float]:
+    """A stable, well-spread RGBA colour (0-1) for a class index (golden-ratio hues)."""
+    r, g, b = colorsys.hsv_to_rgb((class_index * 0.618033988749895) % 1.0, 0.85, 0.95)
+    return (r, g, b, alpha)

@@ -25,7 +25,8 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from .engine.checkpoint import CheckpointMeta, load_model
+from .checkpoint import CheckpointMeta, load_model
+from .device import resolve_device
 from .geometry import box_corners, level_to_camera
 
 DEFAULT_CHECKPOINT = "models/default.safetensors"  # inside the perspectivenet_core package
@@ -54,12 +55,6 @@ class Detections:
         return int(self.scores.shape[0])
 
 
-def _resolve_device(device: str | torch.device) -> torch.device:
-    if str(device) == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
-
-
 class Predictor:
     """Runs a PerspectiveNet on numpy images.
 
@@ -70,7 +65,7 @@ class Predictor:
     """
 
     def __init__(self, model: nn.Module, meta: CheckpointMeta, device: str | torch.device = "cpu") -> None:
-        self.device = _resolve_device(device)
+        self.device = resolve_device(device)
         self.model = model.to(self.device).eval()
         self.meta = meta
         self.config = meta.model_config()
@@ -88,7 +83,7 @@ class Predictor:
                     f"no default PerspectiveNet checkpoint at {path}. Train one with "
                     f"`perspectivenet-train --config compact --data TRAIN.json --out RUN_DIR` and pass "
                     f"RUN_DIR/model.safetensors, or install a package that ships the default model")
-        dev = _resolve_device(device)
+        dev = resolve_device(device)
         model, meta = load_model(path, dev)
         pred = cls(model, meta, dev)
         if score_threshold is not None:

@@ -1,7 +1,7 @@
 """Drawing detections on an image: 2D boxes, the 9 perspective points and the projected 3D edges.
 
 One function, :func:`draw_detections`, shared by the ROS node's ``~/overlay``, the
-SynthRooms preview and ``python -m perspectivenet_core.geometry_picture``. It is plain
+SynthRooms preview and ``tools/geometry_picture.py``. It is plain
 numpy + OpenCV (a handful of cv2 calls per object, no per-pixel Python).
 
 Convention (see DESIGN.md and :mod:`perspectivenet_core.geometry`): pixel coordinates
@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
-from .data.markers import class_color
+from .categories import class_color
 from .geometry import EDGES, NUM_PERSPECTIVE_POINTS, TOP_FACE
 
 #: Colour of each perspective point index (0 = centre, 1…8 = corners a…h), RGB.

@@ -11,14 +11,13 @@ from .params import DetectorParams, ParameterError
 
 
 def resolve_device(device: str) -> str:
-    """``auto`` → ``cuda`` when available, else ``cpu``; ``cuda`` without a GPU is refused."""
-    import torch
+    """The core's rule (:func:`perspectivenet_core.device.resolve_device`); its errors as ParameterError."""
+    from perspectivenet_core.device import resolve_device as core_resolve
 
-    if device == "auto":
-        return "cuda" if torch.cuda.is_available() else "cpu"
-    if device == "cuda" and not torch.cuda.is_available():
-        raise ParameterError("parameter 'device' = 'cuda' but no CUDA device is available")
-    return device
+    try:
+        return str(core_resolve(device))
+    except (RuntimeError, ValueError) as error:
+        raise ParameterError(f"parameter 'device' = {device!r}: {error}") from error
 
 
 def load_predictor(params: DetectorParams):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from perspectivenet_core.data.markers import class_color
+from perspectivenet_core.categories import class_color
 
 
 def overlay_labels(detections) -> list[str]:

@@ -14,11 +14,11 @@ message type with a few lines, and :func:`box_from_cube` rebuilds the Box3D.
 """
 from __future__ import annotations
 
-import colorsys
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..categories import class_color
 from ..geometry import (
     EDGES, box_points, camera_to_level, level_to_camera, quaternion_to_yaw_pitch_roll, yaw_to_quaternion,
 )
@@ -47,12 +47,6 @@ class MarkerSpec:
     color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # r, g, b, a
     points: list[tuple[float, float, float]] = field(default_factory=list)
     text: str = ""
-
-
-def class_color(class_index: int, alpha: float = 1.0) -> tuple[float, float, float, float]:
-    """A stable, well-spread colour for a class index (golden-ratio hues)."""
-    r, g, b = colorsys.hsv_to_rgb((class_index * 0.618033988749895) % 1.0, 0.85, 0.95)
-    return (r, g, b, alpha)
 
 
 def cube_text(name: str, score: float) -> str:

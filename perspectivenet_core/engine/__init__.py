@@ -3,7 +3,7 @@
 The trainer and the CLI are imported from their modules (``engine.trainer``, ``engine.cli``);
 this package exports the light-weight parts.
 """
-from .checkpoint import (
+from ..checkpoint import (
     FORMAT_VERSION, CheckpointError, CheckpointMeta, load_checkpoint, load_model, make_provenance, read_metadata,
     save_checkpoint,
 )

@@ -25,9 +25,10 @@ from pathlib import Path
 import torch
 
 from ..categories import CLASSES
-from .checkpoint import CheckpointError
+from ..checkpoint import CheckpointError
 from .config import PRESETS, TrainConfig, load_train_config
-from .distributed import DistInfo, init_distributed, resolve_device, shutdown_distributed
+from ..device import resolve_device
+from .distributed import DistInfo, init_distributed, shutdown_distributed
 from .runlock import FolderBusyError, hold_lock
 from .trainer import STATE_FILE, Trainer
 

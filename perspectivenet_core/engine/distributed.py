@@ -42,19 +42,6 @@ class DistInfo:
         return self.world_size > 1
 
 
-def resolve_device(device: str, local_rank: int = 0) -> torch.device:
-    """``cpu`` | ``cuda`` | ``cuda:N`` | ``auto`` (cuda if available) → a device; cuda picks ``local_rank``."""
-    if device == "auto":
-        device = "cuda" if torch.cuda.is_available() else "cpu"
-    if device.startswith("cuda"):
-        if not torch.cuda.is_available():
-            raise RuntimeError(f"device {device!r} requested but CUDA is not available (torch {torch.__version__})")
-        return torch.device(device if ":" in device else f"cuda:{local_rank}")
-    if device != "cpu":
-        raise ValueError(f"device must be 'cpu', 'cuda', 'cuda:N' or 'auto'; got {device!r}")
-    return torch.device("cpu")
-
-
 def init_distributed(device: torch.device) -> DistInfo:
     """Join the process group described by torchrun's ``RANK``/``WORLD_SIZE``/``LOCAL_RANK``
     (gloo on CPU, nccl on CUDA); a single process without them."""

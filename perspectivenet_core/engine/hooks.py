@@ -66,7 +66,7 @@ def detection_metrics_hook(records: Sequence[Any], root: str | Path | None, devi
     """
     from ..evaluation import EvalConfig, evaluate
     from ..predictor import Predictor
-    from .checkpoint import CheckpointMeta
+    from ..checkpoint import CheckpointMeta
 
     records = list(records)[:max_images]
     images = [rec.load_image(root) for rec in records]

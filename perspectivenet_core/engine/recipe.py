@@ -135,7 +135,7 @@ def export_shipped(src: Path, dst: Path, *, max_mb: float | None = MAX_MODEL_MB)
     """
     import torch
 
-    from .checkpoint import atomic_save, load_checkpoint, load_model, read_header
+    from ..checkpoint import atomic_save, load_checkpoint, load_model, read_header
 
     model, _ = load_model(src)  # validates the file against its config
     params = {name for name, _ in model.named_parameters()}
@@ -335,7 +335,7 @@ class Recipe:
 
 
 def _has_camera_head(checkpoint: Path) -> bool:
-    from .checkpoint import read_metadata
+    from ..checkpoint import read_metadata
 
     return bool(read_metadata(checkpoint).config.get("camera_head", False))
 
@@ -372,7 +372,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.ship is not None:
-        from .checkpoint import CheckpointError
+        from ..checkpoint import CheckpointError
 
         try:
             out = export_shipped(args.ship, args.model_out)

@@ -20,7 +20,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file
 from torch import Tensor
 
-from .checkpoint import CheckpointError, atomic_save, read_header
+from ..checkpoint import CheckpointError, atomic_save, read_header
 
 STATE_FORMAT = "perspectivenet-train-state-1"
 _TENSOR, _NDARRAY, _TUPLE, _ITEMS = "__tensor__", "__ndarray__", "__tuple__", "__items__"

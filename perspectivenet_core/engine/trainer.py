@@ -36,7 +36,7 @@ from torch import Tensor, nn
 from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Dataset
 
-from .checkpoint import load_checkpoint, load_state_strict, make_provenance, save_checkpoint
+from ..checkpoint import load_checkpoint, load_state_strict, make_provenance, save_checkpoint
 from .config import TrainConfig
 from .distributed import (
     DistInfo, IterationBatchSampler, all_gather_ints, all_reduce_mean, barrier, epoch_permutation,

@@ -9,7 +9,7 @@ import torch
 from safetensors.torch import save_file
 from torch import nn
 
-from perspectivenet_core.engine.checkpoint import (
+from perspectivenet_core.checkpoint import (
     FORMAT_VERSION, CheckpointError, load_checkpoint, load_state_strict, make_provenance, read_metadata,
     save_checkpoint,
 )
@@ -169,7 +169,7 @@ def test_train_state_round_trip(tmp_path):
 
 def test_load_model_rejects_weights_that_do_not_fit_the_config(tmp_path):
     from perspectivenet_core.categories import CLASSES
-    from perspectivenet_core.engine.checkpoint import load_model
+    from perspectivenet_core.checkpoint import load_model
     from perspectivenet_core.model import ModelConfig, build_model
 
     cfg = ModelConfig.tiny()
@@ -191,7 +191,7 @@ def test_load_model_rejects_weights_that_do_not_fit_the_config(tmp_path):
 
 def test_load_model_does_not_need_the_training_time_backbone_file(tmp_path):
     from perspectivenet_core.categories import CLASSES
-    from perspectivenet_core.engine.checkpoint import load_model
+    from perspectivenet_core.checkpoint import load_model
     from perspectivenet_core.model import ModelConfig, build_model
 
     cfg = ModelConfig.tiny()

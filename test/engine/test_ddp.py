@@ -16,7 +16,7 @@ import torch
 
 from perspectivenet_core.data.dataset import class_mean_sizes
 from perspectivenet_core.data.omni3d_json import read_dataset
-from perspectivenet_core.engine.checkpoint import load_checkpoint
+from perspectivenet_core.checkpoint import load_checkpoint
 from perspectivenet_core.engine.cli import build_trainer
 from perspectivenet_core.engine.config import load_train_config
 from perspectivenet_core.model import build_model

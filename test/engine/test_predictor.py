@@ -8,7 +8,7 @@ import torch
 import perspectivenet_core.predictor as predictor_module
 
 from perspectivenet_core.categories import CLASSES
-from perspectivenet_core.engine.checkpoint import load_model, make_provenance, save_checkpoint
+from perspectivenet_core.checkpoint import load_model, make_provenance, save_checkpoint
 from perspectivenet_core.geometry import box_corners, level_to_camera, scale_intrinsics, scale_points
 from perspectivenet_core.model import ModelConfig, build_model
 from perspectivenet_core.predictor import Detections, Predictor, default_checkpoint_path

@@ -37,7 +37,7 @@ TWO_STAGES = (recipe.Stage("default", recipe.DEFAULT_CONFIG),
 def test_committed_configs_load_and_fine_tuning_fits_the_default_network(tmp_path):
     import dataclasses
 
-    from perspectivenet_core.engine.checkpoint import read_metadata
+    from perspectivenet_core.checkpoint import read_metadata
     from perspectivenet_core.engine.config import load_train_config
     from perspectivenet_core.model.config import ModelConfig
 
@@ -177,7 +177,7 @@ def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
         assert data["images"][0]["id"] == split.seed
         assert not (cache / "synthrooms" / f".{split.name}.tmp").exists()
     assert json.loads((cache / "synthrooms" / "test_730x530" / "synthrooms.json").read_text())["images"][0]["width"] == 146
-    from perspectivenet_core.engine.checkpoint import load_checkpoint, read_metadata
+    from perspectivenet_core.checkpoint import load_checkpoint, read_metadata
 
     load_checkpoint(pub / "default.safetensors")
     for split in ("val",) + tuple(e.published for e in EVALS if e.gravity == "gt"):  # tiny: no camera head
@@ -199,7 +199,7 @@ def test_shipped_export_halves_the_parameters_and_loads_back(tmp_path, capsys):
     import torch
 
     from perspectivenet_core.categories import CLASSES
-    from perspectivenet_core.engine.checkpoint import load_checkpoint, load_model, save_checkpoint
+    from perspectivenet_core.checkpoint import load_checkpoint, load_model, save_checkpoint
     from perspectivenet_core.model.config import ModelConfig
     from perspectivenet_core.model.perspectivenet import build_model
 
@@ -230,7 +230,7 @@ def test_the_shipped_model_starts_a_fine_tuning_run_of_the_finetune_config(synth
 
     import torch
 
-    from perspectivenet_core.engine.checkpoint import load_checkpoint
+    from perspectivenet_core.checkpoint import load_checkpoint
     from perspectivenet_core.engine.cli import build_trainer
     from perspectivenet_core.engine.config import load_train_config
 

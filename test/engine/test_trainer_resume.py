@@ -4,7 +4,7 @@ import json
 import pytest
 import torch
 
-from perspectivenet_core.engine.checkpoint import load_checkpoint
+from perspectivenet_core.checkpoint import load_checkpoint
 from perspectivenet_core.engine.cli import build_trainer
 from perspectivenet_core.engine.config import TrainConfig
 from perspectivenet_core.engine.trainer import LOG_FILE

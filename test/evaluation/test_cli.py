@@ -84,7 +84,7 @@ def test_checkpoint_mode_runs_the_predictor(tmp_path):
     import torch
 
     from perspectivenet_core.categories import CLASSES
-    from perspectivenet_core.engine.checkpoint import save_checkpoint
+    from perspectivenet_core.checkpoint import save_checkpoint
     from perspectivenet_core.model.config import ModelConfig
     from perspectivenet_core.model.perspectivenet import build_model
 

@@ -1,13 +1,18 @@
-"""The reviewer's picture: `python -m perspectivenet_core.geometry_picture --out PATH.png` works.
+"""The reviewer's picture (a checkout tool): `tools/geometry_picture.py --out PATH.png` works.
 
 The command's ``main(argv)`` runs in-process (a subprocess would spend most of its time
 importing torch again on the shared test machine).
 """
+import sys
+from pathlib import Path
+
 import cv2
 import numpy as np
 
 from perspectivenet_core import geometry as G
-from perspectivenet_core import geometry_picture as picture
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+import geometry_picture as picture  # noqa: E402
 
 
 def test_command_writes_the_picture(tmp_path):

@@ -31,7 +31,7 @@ def one_torch_thread():
 def tiny_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A randomly initialised ModelConfig.tiny() (with the camera head) saved as .safetensors."""
     from perspectivenet_core.categories import CLASSES
-    from perspectivenet_core.engine.checkpoint import save_checkpoint
+    from perspectivenet_core.checkpoint import save_checkpoint
     from perspectivenet_core.model.config import ModelConfig
     from perspectivenet_core.model.perspectivenet import build_model
 

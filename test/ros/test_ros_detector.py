@@ -177,7 +177,7 @@ def predictor_without_camera_head(tmp_path_factory):
     import torch
 
     from perspectivenet_core.categories import CLASSES
-    from perspectivenet_core.engine.checkpoint import save_checkpoint
+    from perspectivenet_core.checkpoint import save_checkpoint
     from perspectivenet_core.model.config import ModelConfig
     from perspectivenet_core.model.perspectivenet import build_model
     from perspectivenet_core.predictor import Predictor

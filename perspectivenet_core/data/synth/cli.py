@@ -95,7 +95,7 @@ def _preview(out: Path, rec) -> None:
         points = np.stack([o.points for o in rec.objects])
         labels = [o.category + (" (ignored)" if o.ignore else "") for o in rec.objects]
         from ...categories import class_id
-        from ..markers import class_color
+        from ...categories import class_color
 
         colors = [(128, 128, 128) if o.ignore else _rgb(class_color(class_id(o.category))) for o in rec.objects]
         image = draw_detections(rec.image, boxes, points, labels, colors)

@@ -1,6 +1,6 @@
 """A picture a reviewer can look at to check the geometry conventions by eye.
 
-    python -m perspectivenet_core.geometry_picture --out geometry.png
+    .venv/bin/python tools/geometry_picture.py --out geometry.png
 
 Draws a few boxes standing on a floor grid (different yaws, a camera with pitch > 0,
 i.e. looking down, and a small roll) on a blank 640×480 image, with the horizon line.
@@ -22,8 +22,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from . import geometry as G
-from .visualization import default_thickness, draw_detections
+from perspectivenet_core import geometry as G
+from perspectivenet_core.visualization import default_thickness, draw_detections
 
 WIDTH, HEIGHT = 640, 480
 K = np.array([[520.0, 0.0, (WIDTH - 1) / 2], [0.0, 520.0, (HEIGHT - 1) / 2], [0.0, 0.0, 1.0]])

@@ -35,9 +35,9 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 
-if TYPE_CHECKING:  # the model package imports nothing from the engine
-    from ..model.config import ModelConfig
-    from ..model.perspectivenet import PerspectiveNet
+if TYPE_CHECKING:  # the model package imports nothing from here
+    from .model.config import ModelConfig
+    from .model.perspectivenet import PerspectiveNet
 
 FORMAT_VERSION = "perspectivenet-1"
 #: Metadata keys every checkpoint carries.
@@ -68,7 +68,7 @@ class CheckpointMeta:
 
     def model_config(self) -> ModelConfig:
         """The config as a ``ModelConfig`` (``CheckpointError`` if it does not parse)."""
-        from ..model.config import ModelConfig
+        from .model.config import ModelConfig
 
         try:
             return ModelConfig.from_dict(self.config)
@@ -92,7 +92,7 @@ def git_commit() -> str | None:
 def make_provenance(**fields: Any) -> dict[str, Any]:
     """Provenance for a checkpoint: ``fields`` (data, iterations, device, wall_time_s, …)
     plus the git commit, the UTC date and the torch / package versions."""
-    from .. import __version__
+    from . import __version__
 
     base = {
         "git_commit": git_commit(),
@@ -260,7 +260,7 @@ def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[Pe
     Returns:
         ``(model in eval mode on device, meta)``.
     """
-    from ..model.perspectivenet import build_model
+    from .model.perspectivenet import build_model
 
     state, meta = load_checkpoint(path)
     cfg = meta.model_config()
