@@ -41,7 +41,7 @@ sample-bag: $(STAMP)
 # The default model from scratch (data into $$PN_CACHE or ~/.cache/perspectivenet, resumable
 # training, test evaluations, copy into the package and docs/results/), then `make results`.
 train-default: $(STAMP)
-	$(VENV)/bin/python -m perspectivenet_core.engine.recipe --device $(DEVICE)
+	$(VENV)/bin/python tools/recipe.py --device $(DEVICE)
 	$(MAKE) results
 
 # The equal-length comparison behind the default model (README "Choosing the default model"):

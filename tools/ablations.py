@@ -208,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     if wanted - set(known):
         p.error(f"--rows: unknown {sorted(wanted - set(known))}; expected some of {known}")
     rows = tuple(r for r in ROWS if r[0] in wanted)
-    from perspectivenet_core.engine.recipe import default_cache
+    from recipe import default_cache  # tools/recipe.py
 
     cache = args.cache or default_cache()
     args.init = args.init or cache / "runs" / "compact_ft" / "model.safetensors"
@@ -216,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
         for split in ("train", "test"):
             if not (cache / "synthrooms" / split / "synthrooms.json").is_file():
                 print(f"ablations: error: {cache / 'synthrooms' / split / 'synthrooms.json'} does not exist "
-                      "(the recipe's data step makes it: python -m perspectivenet_core.engine.recipe --steps data)",
+                      "(the recipe's data step makes it: tools/recipe.py --steps data)",
                       file=sys.stderr)
                 return 2
         if not args.init.is_file():

@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=REPO / "docs" / "results")
     args = p.parse_args(argv)
     sys.path.insert(0, str(REPO))
-    from perspectivenet_core.engine.recipe import default_cache
+    from recipe import default_cache  # tools/recipe.py
 
     cache = args.cache or default_cache()
     if not args.table_only:

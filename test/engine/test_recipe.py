@@ -9,12 +9,14 @@ minute on a loaded 2-core machine, so it runs only with ``PN_RECIPE_TINY=1``:
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
 
-from perspectivenet_core.engine import recipe
-from perspectivenet_core.engine.recipe import EVALS, SPLITS, Recipe, main
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+import recipe  # noqa: E402  tools/recipe.py, a checkout tool
+from recipe import EVALS, SPLITS, Recipe, main  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -46,7 +46,8 @@ def test_a_second_trainer_on_a_busy_run_folder_is_refused_and_a_killed_holder_fr
 
 
 def test_the_recipe_takes_its_cache_lock(tmp_path, capsys):
-    from perspectivenet_core.engine.recipe import main
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+    from recipe import main
 
     with hold_lock(tmp_path / "cache", "recipe cache"):
         assert main(["--cache", str(tmp_path / "cache"), "--steps", "eval"]) == 2

@@ -1,6 +1,9 @@
 """The recipe of the shipped default model: data, training, test evaluation, publication.
 
-    python -m perspectivenet_core.engine.recipe [--cache DIR] [--device cpu|cuda|auto]
+A checkout tool (it reads config/ and writes perspectivenet_core/models/ and docs/ of the
+checkout), not part of the installed packages.
+
+    tools/recipe.py [--cache DIR] [--device cpu|cuda|auto]
         [--steps data,train,eval,publish] [--dry-run]          # = make train-default
 
 Steps (each prints the command it runs; every step may be rerun):
@@ -49,7 +52,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 #: The repository checkout this module lives in (config/, docs/, perspectivenet_core/models/).
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG = REPO / "config" / "train_default.yaml"
 COMPACT_CONFIG = REPO / "config" / "train_compact.yaml"
 COMPACT_FT_CONFIG = REPO / "config" / "train_compact_ft.yaml"
@@ -135,7 +138,7 @@ def export_shipped(src: Path, dst: Path, *, max_mb: float | None = MAX_MODEL_MB)
     """
     import torch
 
-    from ..checkpoint import atomic_save, load_checkpoint, load_model, read_header
+    from perspectivenet_core.checkpoint import atomic_save, load_checkpoint, load_model, read_header
 
     model, _ = load_model(src)  # validates the file against its config
     params = {name for name, _ in model.named_parameters()}
@@ -305,7 +308,7 @@ class Recipe:
         logs = [self.stage_dir(st) / "log.jsonl" for st in stages]
         self._say(f"publish: curves of {', '.join(str(p) for p in logs)} -> {self.results_out / 'curves.png'}")
         if not self.dry_run:
-            from .curves import plot_curves, read_stages
+            from perspectivenet_core.engine.curves import plot_curves, read_stages
 
             self.results_out.mkdir(parents=True, exist_ok=True)
             present = [(st, p) for st, p in zip(stages, logs) if p.is_file()]
@@ -335,7 +338,7 @@ class Recipe:
 
 
 def _has_camera_head(checkpoint: Path) -> bool:
-    from ..checkpoint import read_metadata
+    from perspectivenet_core.checkpoint import read_metadata
 
     return bool(read_metadata(checkpoint).config.get("camera_head", False))
 
@@ -349,7 +352,7 @@ def _steps(text: str) -> tuple[str, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m perspectivenet_core.engine.recipe",
+    p = argparse.ArgumentParser(prog="tools/recipe.py",
                                 description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cache", type=Path, default=None, help="data and run folder (default $PN_CACHE or "
@@ -372,7 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.ship is not None:
-        from ..checkpoint import CheckpointError
+        from perspectivenet_core.checkpoint import CheckpointError
 
         try:
             out = export_shipped(args.ship, args.model_out)
@@ -392,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
         recipe = Recipe(cache, stages=stages, device=args.device, threads=args.threads,
                         workers=args.workers, model_out=args.model_out, results_out=args.results_out,
                         dry_run=args.dry_run)
-    from .runlock import hold_lock
+    from perspectivenet_core.engine.runlock import hold_lock
 
     try:
         # One recipe per cache at a time (a dry run writes nothing, so it takes no lock).
