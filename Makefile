@@ -28,15 +28,15 @@ DEVICE ?= auto
 # The shipped model on the shipped sample bag, through the ROS node over DDS: output bag,
 # overlays, evaluation report and a summary in $(DEMO_OUT)/.
 demo: $(STAMP)
-	$(VENV)/bin/python -m perspectivenet_ros.demo --out $(DEMO_OUT)
+	$(VENV)/bin/python tools/demo.py --out $(DEMO_OUT)
 
 # Five real SUN RGB-D photos (../shared/data/sunrgbd_samples) through the node: overlays only.
 demo-real: $(STAMP)
-	$(VENV)/bin/python -m perspectivenet_ros.demo --real --out $(DEMO_OUT)/real
+	$(VENV)/bin/python tools/demo.py --real --out $(DEMO_OUT)/real
 
 # Regenerates data/sample_bag/ (deterministic: SynthRooms test seeds 2000000..2000019).
 sample-bag: $(STAMP)
-	$(VENV)/bin/python -m perspectivenet_core.data.sample_bag --out data/sample_bag
+	$(VENV)/bin/python tools/sample_bag.py --out data/sample_bag
 
 # The default model from scratch (data into $$PN_CACHE or ~/.cache/perspectivenet, resumable
 # training, test evaluations, copy into the package and docs/results/), then `make results`.
@@ -56,7 +56,7 @@ ablations: $(STAMP)
 # The shipped model's sample-bag figures (docs/results/sample_bag.json, the regression
 # test's reference) and the README figure (docs/overlay.png).
 results: $(STAMP)
-	$(VENV)/bin/python -m perspectivenet_ros.demo --through direct --out $(DEMO_OUT)/results --record-results
+	$(VENV)/bin/python tools/demo.py --through direct --out $(DEMO_OUT)/results --record-results
 
 # Every benchmark in bench/ with small N; all figures in bench_results.json.
 bench: $(STAMP)

@@ -36,7 +36,7 @@ Steps (each prints the command it runs; every step may be rerun):
 runs the same steps at toy scale (a few scenes at 128×96, the ``tiny`` preset, 2
 iterations; no model size limit) for tests; use it with a temporary ``--cache`` and ``--model-out`` /
 ``--results-out`` outside the checkout. The sample-bag figures quoted in the README
-(``docs/results/sample_bag.json``) come from ``make results`` (perspectivenet_ros.demo).
+(``docs/results/sample_bag.json``) come from ``make results`` (tools/demo.py).
 """
 from __future__ import annotations
 

@@ -7,16 +7,20 @@ the Predictor the node calls, without DDS) and must land within 2 points of mAP@
 from __future__ import annotations
 
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from perspectivenet_core.categories import CLASSES
 from perspectivenet_core.data.bag import TOPIC_COMPRESSED, TOPIC_IMU, TOPIC_INFO, TOPIC_MARKERS, iter_messages, read_bag
-from perspectivenet_core.data.sample_bag import FRAMES, MAX_MB, SEED, bag_size_mb, write_sample_bag
 from perspectivenet_core.predictor import Predictor, default_checkpoint_path
-from perspectivenet_ros import demo
 from perspectivenet_ros.runners import MARKERS_TOPIC, OVERLAY_TOPIC
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+import demo  # noqa: E402  tools/demo.py
+from sample_bag import FRAMES, MAX_MB, SEED, bag_size_mb, write_sample_bag  # noqa: E402  tools/sample_bag.py
 
 #: Largest shipped model file (MiB), as the recipe enforces.
 MAX_MODEL_MB = 25.0

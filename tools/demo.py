@@ -1,8 +1,8 @@
 """``make demo`` and ``make demo-real``: the shipped model on the sample bag, and on real photos.
 
-    python -m perspectivenet_ros.demo [--out demo_output] [--frames N] [--through node|direct]
-    python -m perspectivenet_ros.demo --real [--out demo_output/real] [--pitch-deg 15]
-    python -m perspectivenet_ros.demo --through direct --record-results      # = make results
+    tools/demo.py [--out demo_output] [--frames N] [--through node|direct]
+    tools/demo.py --real [--out demo_output/real] [--pitch-deg 15]
+    tools/demo.py --through direct --record-results      # = make results
 
 Sample bag (``data/sample_bag``, SynthRooms test scenes with ground truth): the bag is
 replayed through the detector node over DDS (perspectivenet-replay's ``--through node
@@ -39,10 +39,10 @@ import numpy as np
 from perspectivenet_core.data.bag import BagError, iter_messages
 from perspectivenet_core.predictor import default_checkpoint_path
 
-from . import replay as replay_tool
-from .model import has_camera_head
-from .recorder import EVAL_SUFFIX, BagRecorder, evaluate_bag
-from .runners import OVERLAY_TOPIC
+from perspectivenet_ros import replay as replay_tool
+from perspectivenet_ros.model import has_camera_head
+from perspectivenet_ros.recorder import EVAL_SUFFIX, BagRecorder, evaluate_bag
+from perspectivenet_ros.runners import OVERLAY_TOPIC
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE_BAG = REPO / "data" / "sample_bag"
@@ -310,7 +310,7 @@ def print_summary(summary: dict, out: Path) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m perspectivenet_ros.demo", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="tools/demo.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default demo_output, --real: demo_output/real)")
     p.add_argument("--bag", type=Path, default=SAMPLE_BAG, help="input bag with ground truth")

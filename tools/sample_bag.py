@@ -1,9 +1,11 @@
 """The shipped sample bag ``data/sample_bag/``: SynthRooms test-split scenes as a JPEG rosbag2.
 
-    python -m perspectivenet_core.data.sample_bag [--out data/sample_bag] [--frames 20]   # = make sample-bag
+    .venv/bin/python tools/sample_bag.py [--out data/sample_bag] [--frames 20]   # = make sample-bag
+
+A checkout tool: it writes the repository's data/sample_bag/.
 
 Frames are the scenes of seeds ``SEED … SEED + frames − 1`` (the first scenes of the test
-split, ``recipe.SPLITS``: never trained on) at 640×480, written by :func:`.bag.write_bag`
+split, ``recipe.SPLITS``: never trained on) at 640×480, written by :func:`perspectivenet_core.data.bag.write_bag`
 with ``image_format="jpeg"`` (``/camera/image_raw/compressed``), CameraInfo, Imu (the
 scene's exact gravity) and ``/ground_truth/markers`` at 5 Hz. A bag cannot carry the
 ``ignore`` flag, so the ground truth written is the scenes' non-ignored objects (objects
@@ -18,11 +20,11 @@ import shutil
 import sys
 from pathlib import Path
 
-#: First seed: the test split's first scene (perspectivenet_core.engine.recipe.SPLITS).
+#: First seed: the test split's first scene (tools/recipe.py SPLITS).
 SEED = 2_000_000
 FRAMES = 20
 SIZE = (640, 480)
-DEFAULT_OUT = Path(__file__).resolve().parents[2] / "data" / "sample_bag"
+DEFAULT_OUT = Path(__file__).resolve().parents[1] / "data" / "sample_bag"
 #: Largest bag the repository ships.
 MAX_MB = 10.0
 
@@ -46,8 +48,8 @@ def write_sample_bag(out: Path = DEFAULT_OUT, *, frames: int = FRAMES, seed: int
     Raises:
         ValueError: ``frames`` < 1, or the bag would exceed :data:`MAX_MB`.
     """
-    from .bag import write_bag
-    from .synth import SynthConfig, generate
+    from perspectivenet_core.data.bag import write_bag
+    from perspectivenet_core.data.synth import SynthConfig, generate
 
     if frames < 1:
         raise ValueError(f"frames must be >= 1; got {frames}")
@@ -69,7 +71,7 @@ def write_sample_bag(out: Path = DEFAULT_OUT, *, frames: int = FRAMES, seed: int
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m perspectivenet_core.data.sample_bag",
+    p = argparse.ArgumentParser(prog="tools/sample_bag.py",
                                 description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="bag folder (replaced)")
     p.add_argument("--frames", type=int, default=FRAMES)
