@@ -90,3 +90,15 @@ def test_one_device_rule_for_predictor_trainer_and_node():
             node_device("cuda")
     else:
         assert resolve_device("cuda", local_rank=0) == torch.device("cuda:0")
+
+
+def test_no_package_module_reaches_into_the_checkout():
+    """Installed (pip, colcon) the packages live in site-packages: a path computed from ``__file__``
+    up to the repository (config/, docs/, data/) would point there. Checkout tools live in tools/."""
+    offenders = []
+    for package in (CORE, CORE.parent / "perspectivenet_ros"):
+        for path in sorted(package.rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                if isinstance(node, ast.Attribute) and node.attr == "parents" and "__file__" in ast.unparse(node):
+                    offenders.append(f"{path.relative_to(CORE.parent)}: {ast.unparse(node)}")
+    assert offenders == []
