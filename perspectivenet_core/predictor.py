@@ -27,7 +27,7 @@ from torch import Tensor, nn
 
 from .checkpoint import CheckpointMeta, load_model
 from .device import resolve_device
-from .geometry import box_corners, level_to_camera
+from .geometry import box_corners, clip_boxes2d, level_to_camera
 
 DEFAULT_CHECKPOINT = "models/default.safetensors"  # inside the perspectivenet_core package
 
@@ -216,9 +216,7 @@ class Predictor:
 
         # The network clips boxes in its resized frame; mapped back that can overshoot the input
         # frame [-1/2, W - 1/2] by up to 1/(2·scale) px: clip again at the input's resolution.
-        boxes = np32("boxes").reshape(-1, 4)
-        boxes[:, 0::2] = boxes[:, 0::2].clip(-0.5, width - 0.5)
-        boxes[:, 1::2] = boxes[:, 1::2].clip(-0.5, height - 0.5)
+        boxes = clip_boxes2d(np32("boxes").reshape(-1, 4), float(width), float(height)).astype(np.float32)
         ids = res["labels"].detach().to("cpu", torch.int64).numpy() - 1
         boxes3d = np32("boxes3d").reshape(-1, 7)
         pitch, roll = float(res["pitch"]), float(res["roll"])

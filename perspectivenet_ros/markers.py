@@ -14,8 +14,9 @@ from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from perspectivenet_core.geometry import perspective_points
-from perspectivenet_core.data.markers import NS_BOXES, MarkerSpec, box_from_cube, detection_markers, parse_cube_text
+from perspectivenet_core.data.markers import (NS_BOXES, MarkerSpec, box_from_cube, cube_arrays, detection_markers,
+                                              parse_cube_text)
+from perspectivenet_core.geometry import clip_boxes2d, perspective_points
 
 
 #: Template copied for every marker: Marker() builds ~10 default sub-messages (texture, mesh
@@ -68,9 +69,7 @@ def boxes_from_markers(markers) -> tuple[np.ndarray, list[str], np.ndarray, floa
     for marker in markers.markers:
         if marker.ns != NS_BOXES or marker.type != Marker.CUBE:
             continue
-        p, q, s = marker.pose.position, marker.pose.orientation, marker.scale
-        box, pitch, roll = box_from_cube(np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]),
-                                         np.array([s.x, s.y, s.z]))
+        box, pitch, roll = box_from_cube(*cube_arrays(marker))
         name, score = parse_cube_text(marker.text)
         boxes.append(box)
         names.append(name)
@@ -106,6 +105,5 @@ def detections_from_markers(markers, K: np.ndarray, width: int, height: int,
     if cube_pitch is not None:
         pitch, roll = cube_pitch, cube_roll
     points = perspective_points(boxes, np.asarray(K, dtype=np.float64), pitch, roll)  # (N, 9, 2), N may be 0
-    low, high = np.array([-0.5, -0.5]), np.array([width - 0.5, height - 0.5])
-    boxes2d = np.concatenate([np.clip(points.min(1), low, high), np.clip(points.max(1), low, high)], 1)
+    boxes2d = clip_boxes2d(np.concatenate([points.min(1), points.max(1)], 1), float(width), float(height))
     return MarkerDetections(names, scores, boxes, points, boxes2d, float(pitch), float(roll))

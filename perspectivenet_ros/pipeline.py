@@ -29,7 +29,6 @@ class PreparedFrame:
     K: np.ndarray  # (3, 3) float64 intrinsics of ``rgb``
     pitch: float | None  # radians; None: the model's learned camera head
     roll: float | None
-    rectified: bool
 
 
 def decode(msg, *, compressed: bool, max_side: int) -> np.ndarray:
@@ -82,12 +81,11 @@ def prepare_rgb(
     if (camera.width, camera.height) != (width, height):
         raise BadInputError(f"CameraInfo is for {camera.width}x{camera.height} but the image is {width}x{height}",
                             "camera_info_mismatch")
-    K, rectified = camera.K, False
+    K = camera.K
     if params.rectify == "auto" and camera.distorted:
         rgb, K = rectifier.rectify(rgb, camera)
-        rectified = True
     pitch, roll = gravity(params, imu_msg, image_stamp_ns)
-    return PreparedFrame(rgb=rgb, K=K, pitch=pitch, roll=roll, rectified=rectified)
+    return PreparedFrame(rgb=rgb, K=K, pitch=pitch, roll=roll)
 
 
 def keep_classes(detections, class_filter: list[str]):

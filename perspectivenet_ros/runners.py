@@ -23,6 +23,7 @@ from visualization_msgs.msg import MarkerArray
 
 from perspectivenet_core.data.bag import open_typestore
 from perspectivenet_core.data.bag_messages import stamp_ns
+from perspectivenet_core.data.markers import count_detections
 
 from .conversions import BadInputError, camera_from_info, rgb_to_image
 from .markers import detections_to_markers
@@ -189,7 +190,7 @@ class NodeRunner:
         stamp = stamp_ns(msg.markers[0].header) if msg.markers else -1
         self.recorder.write(MARKERS_TOPIC, msg, self._log_time.get(stamp, stamp))
         with self._cond:
-            self._answers[stamp] = (len(msg.markers) - 1) // 4
+            self._answers[stamp] = count_detections(msg)
             self._cond.notify_all()
 
     def _on_overlay(self, msg: Image) -> None:

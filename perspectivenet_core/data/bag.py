@@ -36,7 +36,7 @@ from .bag_messages import (
     camera_from_info, camera_info_msg, compressed_image_msg, gravity_from_imu, header, image_from_msg, image_msg,
     imu_msg, marker_array_msg, open_typestore, stamp_ns,
 )
-from .markers import CUBE, NS_BOXES, ADD, box_from_cube, detection_markers, parse_cube_text
+from .markers import CUBE, NS_BOXES, ADD, box_from_cube, cube_arrays, detection_markers, parse_cube_text
 from .records import ImageRecord, ObjectRecord
 
 __all__ = [
@@ -248,15 +248,15 @@ def _object(where: str, m: Any, K: np.ndarray, g: np.ndarray, pitch: float, roll
     if name not in CLASS_TO_ID:
         warnings.warn(f"{where}: CUBE {m.id} has unknown class {name!r}; skipped", stacklevel=4)
         return None
-    p, q, s = m.pose.position, m.pose.orientation, m.scale
-    R = quaternion_to_matrix(np.array([q.x, q.y, q.z, q.w], dtype=np.float64))
+    position, orientation, scale = cube_arrays(m)
+    R = quaternion_to_matrix(orientation)
     ignore = False
     try:
-        box, _, _ = omni3d_to_box3d(np.array([p.x, p.y, p.z]), np.array([s.z, s.y, s.x]), R, gravity=g)
+        box, _, _ = omni3d_to_box3d(position, scale[::-1].copy(), R, gravity=g)
     except NotGravityAlignedError as e:
         warnings.warn(f"{where}: CUBE {m.id} is not aligned with the Imu's gravity ({e}); marked ignore",
                       stacklevel=4)
-        box, _, _ = box_from_cube(np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]), np.array([s.x, s.y, s.z]))
+        box, _, _ = box_from_cube(position, orientation, scale)
         ignore = True
     points = perspective_points(box, K, pitch, roll)
     proj = np.concatenate([points.min(0), points.max(0)])

@@ -15,6 +15,7 @@ message type with a few lines, and :func:`box_from_cube` rebuilds the Box3D.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -119,6 +120,19 @@ def detection_markers(
             points=[tuple(p) for p in pts[i]],
         ))
     return specs
+
+
+def cube_arrays(marker: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(position (3,), orientation (4,) (x, y, z, w), scale (3,))`` float64 of a CUBE marker
+    (an rclpy or a rosbags message: both have the same fields)."""
+    p, q, s = marker.pose.position, marker.pose.orientation, marker.scale
+    return (np.array([p.x, p.y, p.z], dtype=np.float64), np.array([q.x, q.y, q.z, q.w], dtype=np.float64),
+            np.array([s.x, s.y, s.z], dtype=np.float64))
+
+
+def count_detections(markers: Any) -> int:
+    """Detections in a MarkerArray of :func:`detection_markers`: its ``boxes`` CUBEs."""
+    return sum(1 for m in markers.markers if m.ns == NS_BOXES and m.type == CUBE)
 
 
 def box_from_cube(
