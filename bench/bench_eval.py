@@ -61,7 +61,10 @@ def twenty_detections(rec, rng):
     """10 perturbed copies of the GT (10 objects) + 10 random false positives: 20 per image."""
     d = dets_from_gt(rec, rng, noise=0.1)
     fp = dets_from_gt(random_scene(rng, rec.image_id, 10), rng)
-    cat = lambda a, b: np.concatenate([a, b])
+
+    def cat(a, b):
+        return np.concatenate([a, b])
+
     return Det(d.class_names + fp.class_names, cat(d.scores, fp.scores * 0.8), cat(d.boxes2d, fp.boxes2d),
                cat(d.points, fp.points), cat(d.boxes3d, fp.boxes3d), d.pitch, d.roll)
 

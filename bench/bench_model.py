@@ -49,7 +49,7 @@ K = torch.tensor([[520.0, 0.0, 319.5], [0.0, 520.0, 239.5], [0.0, 0.0, 1.0]])
 
 
 def faster_rcnn(cfg: ModelConfig) -> FasterRCNN:
-    """torchvision FasterRCNN with PerspectiveNet's backbone, RPN and 2D box branch settings."""
+    """A torchvision FasterRCNN with PerspectiveNet's backbone, RPN and 2D box branch settings."""
     backbone, anchors, names = build_backbone(cfg)
     S, ch = cfg.roi_size, cfg.fpn_channels
     return FasterRCNN(
@@ -57,7 +57,8 @@ def faster_rcnn(cfg: ModelConfig) -> FasterRCNN:
         image_std=list(cfg.image_std), rpn_anchor_generator=anchors,
         rpn_pre_nms_top_n_train=cfg.rpn_pre_nms_top_n_train, rpn_pre_nms_top_n_test=cfg.rpn_pre_nms_top_n_test,
         rpn_post_nms_top_n_train=cfg.rpn_post_nms_top_n_train, rpn_post_nms_top_n_test=cfg.rpn_post_nms_top_n_test,
-        rpn_batch_size_per_image=cfg.rpn_batch_size_per_image, box_roi_pool=MultiScaleRoIAlign(names, S, cfg.sampling_ratio),
+        rpn_batch_size_per_image=cfg.rpn_batch_size_per_image,
+        box_roi_pool=MultiScaleRoIAlign(names, S, cfg.sampling_ratio),
         box_head=TwoMLPHead(ch * S * S, cfg.fc_dim), box_predictor=FastRCNNPredictor(cfg.fc_dim, cfg.num_classes + 1),
         box_score_thresh=0.0, box_nms_thresh=cfg.box_nms_thresh, box_detections_per_img=cfg.box_detections_per_img,
         box_batch_size_per_image=cfg.box_batch_size_per_image,

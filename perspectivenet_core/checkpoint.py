@@ -91,7 +91,8 @@ def git_commit() -> str | None:
 
 def make_provenance(**fields: Any) -> dict[str, Any]:
     """Provenance for a checkpoint: ``fields`` (data, iterations, device, wall_time_s, …)
-    plus the git commit, the UTC date and the torch / package versions."""
+    plus the git commit, the UTC date and the torch / package versions.
+    """
     from . import __version__
 
     base = {
@@ -115,7 +116,8 @@ def _umask() -> int:
 
 def atomic_save(tensors: dict[str, Tensor], metadata: dict[str, str], path: str | Path) -> Path:
     """``save_file`` into a temporary file beside ``path``, then rename: a crash mid-write
-    never leaves a truncated file under the final name."""
+    never leaves a truncated file under the final name.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -277,7 +279,8 @@ def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[Pe
 
 def load_state_strict(model: nn.Module, state: dict[str, Tensor], path: str | Path) -> None:
     """``model.load_state_dict(state, strict=True)`` with shape checks; ``CheckpointError`` listing
-    missing, unexpected and mis-shaped tensors."""
+    missing, unexpected and mis-shaped tensors.
+    """
     own = model.state_dict()
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))

@@ -156,6 +156,7 @@ class Predictor:
             image_rgb: (H, W, 3) uint8 RGB.
             K: (3, 3) intrinsics of this image (pixels of ``image_rgb``).
             pitch, roll: camera orientation in radians; both None → the model's camera head.
+
         Returns:
             :class:`Detections` in ``image_rgb``'s pixel coordinates.
         """

@@ -75,9 +75,11 @@ def draw_detections(
         thickness, font_scale: default scale with the image size (:func:`default_thickness`,
             :func:`default_font_scale`).
         point_ids: write each point's index 0…8 next to it.
+
     Returns:
         ndarray[H, W, 3] uint8, a new image. Non-finite coordinates are skipped; edges leaving
         the image are clipped, so points behind the camera (huge pixels) are harmless.
+
     Raises:
         ValueError: naming the argument whose shape, length or dtype is wrong.
     """
@@ -177,7 +179,8 @@ def _draw_points(image: np.ndarray, pts: np.ndarray, thickness: int, font_scale:
     height, width = image.shape[:2]
     radius = thickness + 1
     for i, (u, v) in enumerate(pts):
-        if not (np.isfinite(u) and np.isfinite(v)) or not (-radius <= u <= width + radius and -radius <= v <= height + radius):
+        if not (np.isfinite(u) and np.isfinite(v)) or not (-radius <= u <= width + radius
+                                                           and -radius <= v <= height + radius):
             continue
         centre = tuple(int(c) for c in _fixed([u, v]))
         r = (radius + 1 if i == 0 else radius) << SHIFT
@@ -200,7 +203,8 @@ def _label_anchor(box: np.ndarray | None, pts: np.ndarray | None) -> tuple[int, 
     return None
 
 
-def _draw_label(image: np.ndarray, text: str, anchor: tuple[int, int], color, thickness: int, font_scale: float) -> None:
+def _draw_label(image: np.ndarray, text: str, anchor: tuple[int, int], color, thickness: int,
+                font_scale: float) -> None:
     """``text`` on a filled background in ``color``, just above ``anchor``, kept inside the image."""
     height, width = image.shape[:2]
     weight = max(1, thickness // 2)

@@ -48,6 +48,7 @@ def image_to_rgb(msg, *, max_side: int = MAX_IMAGE_SIDE) -> np.ndarray:
     Args:
         msg: any object with ``encoding, height, width, step, is_bigendian, data``.
         max_side: largest accepted width or height.
+
     Raises:
         BadInputError: unknown encoding (``bad_encoding``), absurd size (``bad_size``),
         ``step`` shorter than a row or ``len(data) != step * height`` (``bad_image``).
@@ -151,6 +152,7 @@ def gravity_from_imu(msg) -> tuple[float, float]:
         An accelerometer at rest reads ``a = −9.81·g``, so gravity is ``−a / |a|`` (the core's
         ``gravity_from_imu``); then ``pitch = asin(g_z)``, ``roll = atan2(−g_x, g_y)``. A level
         camera reads ``a = (0, −9.81, 0)`` → ``(0, 0)``.
+
     Raises:
         BadInputError (kind ``bad_imu``): zero or non-finite acceleration.
     """

@@ -91,6 +91,7 @@ class DetectorCore:
         predictor: a ready Predictor (tests hand in a small real one); None: loaded from
             the ``model_path``/``device`` parameters by :meth:`load`.
         qos: input QoS; None: depth 1 with the ``input_reliability`` parameter.
+
     Raises:
         parameters.ParameterError: an invalid parameter value, naming it.
     """

@@ -66,7 +66,8 @@ class DetectorStats:
     def frame_done(self, inference_s: float, processing_s: float, latency_s: float, detections: int,
                    overlay: bool = False, stamp_ns: int | None = None, glue_cpu_s: float = 0.0) -> None:
         """A frame was published: Predictor time, receipt→publish time, stamp→publish time, and the
-        worker's CPU time outside the Predictor."""
+        worker's CPU time outside the Predictor.
+        """
         with self._lock:
             self.recent.append((stamp_ns, inference_s, processing_s, glue_cpu_s))
             self.processed += 1

@@ -42,7 +42,7 @@ def apply_settings(predictor, params: DetectorParams) -> None:
 
 
 def check_class_filter(names: list[str], predictor) -> None:
-    """ParameterError if ``class_filter`` names a class the loaded model does not predict."""
+    """``ParameterError`` if ``class_filter`` names a class the loaded model does not predict."""
     known = list(getattr(predictor, "class_names", []))
     unknown = [name for name in names if name not in known]
     if unknown:
@@ -56,7 +56,7 @@ def has_camera_head(predictor) -> bool:
 
 
 def check_gravity_source(gravity_source: str, predictor) -> None:
-    """ParameterError if ``gravity_source`` is ``model`` and the loaded model has no camera head.
+    """``ParameterError`` if ``gravity_source`` is ``model`` and the loaded model has no camera head.
 
     Such a node would skip every frame; it is refused at start-up / configure / ``ros2 param set``.
     """

@@ -87,9 +87,11 @@ def evaluate_bag(path: str | Path, markers_topic: str, out_dir: str | Path | Non
     """Evaluate ``markers_topic``'s CUBEs against ``/ground_truth/markers`` of the same bag.
 
     Frames are the bag's images (read_bag); detections are matched to them by header stamp.
+
     Returns:
         (report dict, {name: path} of the files written into ``out_dir``, default
         ``<bag>_eval`` beside the bag).
+
     Raises:
         BagError: the bag has no ground truth, or detections stamped like no image.
     """

@@ -94,7 +94,8 @@ def test_one_device_rule_for_predictor_trainer_and_node():
 
 def test_no_package_module_reaches_into_the_checkout():
     """Installed (pip, colcon) the packages live in site-packages: a path computed from ``__file__``
-    up to the repository (config/, docs/, data/) would point there. Checkout tools live in tools/."""
+    up to the repository (config/, docs/, data/) would point there. Checkout tools live in tools/.
+    """
     offenders = []
     for package in (CORE, CORE.parent / "perspectivenet_ros"):
         for path in sorted(package.rglob("*.py")):

@@ -48,7 +48,8 @@ SEEDS = (0, 1)
 FIGURE_FRAMES = 3  # test frames in heatmap_vs_template.png
 
 
-def row_config(kind: str, seed: int, iters: int, init: Path, base_config: Path = REPO / "config" / "train_default.yaml") -> dict:
+def row_config(kind: str, seed: int, iters: int, init: Path,
+               base_config: Path = REPO / "config" / "train_default.yaml") -> dict:
     """The full TrainConfig (as a dict) of one row: the default stage with only its part changed."""
     import dataclasses
 
@@ -99,6 +100,7 @@ def _evaluate(cache: Path, name: str, device: str) -> None:
 def _figures(cache: Path, name: str) -> dict:
     report = json.loads((cache / "ablations" / name / "eval_test" / "report.json").read_text())
     e = report["errors"]["match_2d@0.5"]
+
     def pct(x: float | None) -> float | None:
         return None if x is None else 100 * x
 
@@ -190,7 +192,8 @@ def _heatmap_figure(cache: Path, out: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--cache", type=Path, default=None, help="as the recipe's (default $PN_CACHE or ~/.cache/perspectivenet)")
+    p.add_argument("--cache", type=Path, default=None,
+                   help="as the recipe's (default $PN_CACHE or ~/.cache/perspectivenet)")
     p.add_argument("--init", type=Path, default=None,
                    help="the weights every row starts from (default CACHE/runs/compact_ft/model.safetensors)")
     p.add_argument("--iters", type=int, default=600, help="iterations of every row")

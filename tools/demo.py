@@ -158,7 +158,7 @@ def run_sample(out: Path, *, bag: Path = SAMPLE_BAG, frames: int | None = None, 
 
 
 def _load_real(folder: Path):
-    """ImageRecords (no objects) of ``folder/N/img.jpg`` with ``cam_K.txt``, N in sorted order."""
+    """The ImageRecords (no objects) of ``folder/N/img.jpg`` with ``cam_K.txt``, N in sorted order."""
     import cv2
 
     from perspectivenet_core.data.records import ImageRecord
@@ -243,7 +243,8 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
                     taken.add(max(same, key=lambda j: iou[i, j]))
                     found += 1
         per_photo.append({"photo": d.name, "reference_boxes": len(refs), "found": found, "detections": len(dets)})
-    return {"reference_boxes": sum(p["reference_boxes"] for p in per_photo), "found": sum(p["found"] for p in per_photo),
+    return {"reference_boxes": sum(p["reference_boxes"] for p in per_photo),
+            "found": sum(p["found"] for p in per_photo),
             "detections": sum(p["detections"] for p in per_photo), "iou": REFERENCE_IOU, "per_photo": per_photo}
 
 

@@ -66,7 +66,8 @@ def render() -> np.ndarray:
         cv2.line(image, tuple(int(round(c)) for c in p0), tuple(int(round(c)) for c in p1), GRID_COLOR, 1, cv2.LINE_AA)
     # The horizon is the image of the horizontal plane through the camera (y = 0 in L).
     left, right = _project_l(np.array([[-100.0, 0.0, 100.0], [100.0, 0.0, 100.0]]))
-    cv2.line(image, tuple(int(round(c)) for c in left), tuple(int(round(c)) for c in right), HORIZON_COLOR, t, cv2.LINE_AA)
+    cv2.line(image, tuple(int(round(c)) for c in left), tuple(int(round(c)) for c in right), HORIZON_COLOR, t,
+             cv2.LINE_AA)
     cv2.putText(image, "horizon", (8, int(left[1]) - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.5, HORIZON_COLOR, 1, cv2.LINE_AA)
     cv2.drawMarker(image, (int(K[0, 2]), int(K[1, 2])), HORIZON_COLOR, cv2.MARKER_CROSS, 12, 1)  # principal point
     boxes, labels = scene()

@@ -102,6 +102,8 @@ SPLITS = (
     Split("test", 2_000_000, 200, (640, 480)),
     Split("test_730x530", 2_100_000, 100, (730, 530)),
 )
+
+
 @dataclass(frozen=True)
 class Evaluation:
     """One test evaluation of the selected model: split, folder in the run and in docs/results/, gravity."""
@@ -133,6 +135,7 @@ def export_shipped(src: Path, dst: Path, *, max_mb: float | None = MAX_MODEL_MB)
     Buffers (e.g. the class mean sizes) stay as they are; the metadata is kept, its
     provenance gains ``shipped_export``. Loading casts the weights back into the float32
     model (``load_state_dict`` copies), so predictions change only by float16 rounding.
+
     Raises:
         CheckpointError: ``src`` is not a usable checkpoint. ValueError: the result exceeds ``max_mb``.
     """

@@ -91,7 +91,8 @@ def _table(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--cache", type=Path, default=None, help="as the recipe's (default $PN_CACHE or ~/.cache/perspectivenet)")
+    p.add_argument("--cache", type=Path, default=None,
+                   help="as the recipe's (default $PN_CACHE or ~/.cache/perspectivenet)")
     p.add_argument("--iters", type=int, default=500, help="iterations of every run")
     p.add_argument("--parallel", type=int, default=2, help="runs at a time (one torch thread each)")
     p.add_argument("--table-only", action="store_true", help="only write the table of what is there")

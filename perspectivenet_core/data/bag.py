@@ -48,7 +48,8 @@ __all__ = [
 TOPIC_IMAGE, TOPIC_COMPRESSED = "/camera/image_raw", "/camera/image_raw/compressed"
 TOPIC_INFO, TOPIC_IMU, TOPIC_MARKERS = "/camera/camera_info", "/imu/data", "/ground_truth/markers"
 TYPE_IMAGE, TYPE_COMPRESSED = "sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage"
-TYPE_INFO, TYPE_IMU, TYPE_MARKERS = "sensor_msgs/msg/CameraInfo", "sensor_msgs/msg/Imu", "visualization_msgs/msg/MarkerArray"
+TYPE_INFO, TYPE_IMU, TYPE_MARKERS = ("sensor_msgs/msg/CameraInfo", "sensor_msgs/msg/Imu",
+                                     "visualization_msgs/msg/MarkerArray")
 #: Default stamp of the first frame (2023-11-14T22:13:20Z), ns.
 DEFAULT_START_NS = 1_700_000_000 * 1_000_000_000
 QOS_DEPTH = 10
@@ -85,9 +86,14 @@ def write_bag(
 
     Args:
         path: bag directory to create (must not exist).
+        records: the image records to write, one frame each.
         image_format: ``"rgb8"`` (sensor_msgs/Image) or ``"jpeg"`` (CompressedImage).
-        rate_hz: frame rate of the stamps. root: where records' image files live.
-        with_imu, with_ground_truth: write ``/imu/data`` and ``/ground_truth/markers``.
+        rate_hz: frame rate of the stamps.
+        frame_id: ``header.frame_id`` of every message.
+        start_ns: stamp of the first frame, ns.
+        root: where records' image files live.
+        with_imu: write ``/imu/data``.
+        with_ground_truth: write ``/ground_truth/markers``.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
@@ -99,7 +105,8 @@ def write_bag(
     ts = open_typestore()
     if path.exists():
         raise BagError(f"{path}: exists already; a bag is never overwritten")
-    image_topic, image_type = (TOPIC_IMAGE, TYPE_IMAGE) if image_format == "rgb8" else (TOPIC_COMPRESSED, TYPE_COMPRESSED)
+    image_topic, image_type = ((TOPIC_IMAGE, TYPE_IMAGE) if image_format == "rgb8"
+                               else (TOPIC_COMPRESSED, TYPE_COMPRESSED))
     try:
         with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
             topics = [(TOPIC_INFO, TYPE_INFO), (TOPIC_IMU, TYPE_IMU), (image_topic, image_type),
@@ -153,6 +160,7 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None, *,
 
     Messages are deserialised with the bag's own type definitions (Jazzy's if it has none);
     with ``deserialize=False`` the fourth item is the raw CDR ``bytes`` (to copy or republish).
+
     Raises:
         BagError naming the file when it is missing, truncated or unreadable.
     """
@@ -181,10 +189,12 @@ def read_bag(path: str | Path) -> Iterator[ImageRecord]:
     """Image records of a bag written by :func:`write_bag` (or a recording with those topics).
 
     A frame is the image and the messages sharing its header stamp, logged within
-    :data:`SYNC_WINDOW_NS` of it; CameraInfo and Imu fall back to the latest ones received. Pitch/roll come from the Imu (its frame
-    is taken to be the camera's), else from the first ground-truth CUBE, else 0 (warned).
+    :data:`SYNC_WINDOW_NS` of it; CameraInfo and Imu fall back to the latest ones received.
+    Pitch/roll come from the Imu (its frame is taken to be the camera's), else from the first
+    ground-truth CUBE, else 0 (warned).
     Objects come from ``/ground_truth/markers`` ns ``boxes`` CUBEs; see the module
     docstring for what a bag does not carry. ``image_id`` = frame index.
+
     Raises:
         BagError naming the file (missing, truncated, no CameraInfo, bad message).
     """

@@ -145,6 +145,7 @@ def image_array_from_msg(msg: Any) -> np.ndarray:
 
     Returns:
         (H, W, C) or (H, W) array (uint8, or native-endian uint16 for 16-bit encodings).
+
     Raises:
         ValueError naming the encoding, or the step / data size, if they do not fit.
     """

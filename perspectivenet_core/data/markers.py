@@ -80,6 +80,7 @@ def detection_markers(
         boxes3d (np.ndarray[N, 7]): boxes in L.
         class_names (list[str]): N names; scores (np.ndarray[N]): 1 for ground truth.
         class_indices (np.ndarray[N], optional): for colours; defaults to 0.
+
     Returns:
         ``1 + 4·N`` specs: DELETEALL, then per object boxes, edges, labels, points.
     """
@@ -124,7 +125,8 @@ def detection_markers(
 
 def cube_arrays(marker: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(position (3,), orientation (4,) (x, y, z, w), scale (3,))`` float64 of a CUBE marker
-    (an rclpy or a rosbags message: both have the same fields)."""
+    (an rclpy or a rosbags message: both have the same fields).
+    """
     p, q, s = marker.pose.position, marker.pose.orientation, marker.scale
     return (np.array([p.x, p.y, p.z], dtype=np.float64), np.array([q.x, q.y, q.z, q.w], dtype=np.float64),
             np.array([s.x, s.y, s.z], dtype=np.float64))
@@ -142,6 +144,7 @@ def box_from_cube(
 
     Args:
         position (3,), orientation (4,) ``(x, y, z, w)``, scale (3,) — as in the marker.
+
     Returns:
         (box3d (7,), pitch, roll): the orientation's y axis is gravity in C.
     """

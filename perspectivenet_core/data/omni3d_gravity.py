@@ -59,6 +59,7 @@ def resolve_boxes(
         kept: the annotations to convert; ``valid3D`` ones must have well-formed
             center_cam / dimensions / R_cam (else DatasetFormatError naming the field).
         image_pitch_roll: the image entry's own pitch/roll (our extra), if present.
+
     Returns:
         boxes (np.ndarray[len(kept), 7]), pitch, roll, aligned (per kept object:
         False if a valid3D object is not a yaw about the image's gravity), valid

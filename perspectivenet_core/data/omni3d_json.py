@@ -72,9 +72,12 @@ def write_dataset(
     """Write records as images + ``<out_dir>/<name>.json``; returns the JSON's path.
 
     Args:
+        out_dir: folder to write into (created if absent).
         records: image records with pixels in memory, or with ``file_name`` under ``root``.
             Objects with ``object_id == -1`` get fresh ids; other ids must be unique.
+        name: stem of the JSON file, ``<out_dir>/<name>.json``.
         image_ext: ``.png`` (lossless) or ``.jpg``.
+        root: where records' image files live (for records without pixels in memory).
         depth_format: ``"npy"`` (float32 m, lossless) or ``"png"`` (uint16 mm).
     """
     if image_ext.lower() not in IMAGE_EXTS:
@@ -127,7 +130,8 @@ def _write_image_files(out: Path, rec: ImageRecord, ext: str, root, depth_format
         raise ValueError(f"{where}: K must be a finite (3, 3) array and pitch/roll finite; got K={K!r}")
     image = rec.load_image(root)
     if image.dtype != np.uint8 or image.shape != (rec.height, rec.width, 3):
-        raise ValueError(f"{where}: image must be uint8 ({rec.height}, {rec.width}, 3); got {image.dtype} {image.shape}")
+        raise ValueError(f"{where}: image must be uint8 ({rec.height}, {rec.width}, 3); "
+                         f"got {image.dtype} {image.shape}")
     stem = f"{rec.image_id:06d}"
     rel = f"{IMAGES_DIR}/{stem}{ext}"
     _imwrite(out / rel, cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
@@ -202,13 +206,15 @@ def _annotations(rec: ImageRecord) -> list[dict]:
     return out
 
 
-def read_dataset(json_path: str | Path, *, root: str | Path | None = None, load_maps: bool = False) -> list[ImageRecord]:
+def read_dataset(json_path: str | Path, *, root: str | Path | None = None,
+                 load_maps: bool = False) -> list[ImageRecord]:
     """Read an Omni3D-style JSON (ours or Omni3D's own) into image records.
 
     Args:
         json_path: the JSON file. root: folder the image paths are relative to
             (default: the JSON's folder). Pixels are not loaded (``load_image(root)``).
         load_maps: also load depth and instance masks listed in the file.
+
     Returns:
         One record per image entry, in file order; objects in annotation order.
     Rules:
@@ -219,6 +225,7 @@ def read_dataset(json_path: str | Path, *, root: str | Path | None = None, load_
           annotation ids, ``ignore``; images without any valid object get pitch = roll = 0
           (warned) unless the image entry has our ``pitch``/``roll``;
         - unavailable visibility / truncation (−1) read as 1 / 0.
+
     Raises:
         DatasetFormatError: naming the file, the image or annotation id and the field.
     """

@@ -1,4 +1,4 @@
-"""``perspectivenet-train``: train PerspectiveNet on an Omni3D-style JSON data set.
+r"""``perspectivenet-train``: train PerspectiveNet on an Omni3D-style JSON data set.
 
 Single process::
 
@@ -6,7 +6,7 @@ Single process::
 
 Data-parallel (one process per GPU, or several CPU processes with gloo)::
 
-    torchrun --nproc_per_node 4 -m perspectivenet_core.engine.cli --config paper --data train.json \\
+    torchrun --nproc_per_node 4 -m perspectivenet_core.engine.cli --config paper --data train.json \
         --out runs/paper --device cuda
 
 Running the same command on the same ``--out`` folder continues where it stopped; the

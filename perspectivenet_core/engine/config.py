@@ -50,7 +50,8 @@ class TrainConfig:
     grad_clip_norm: float | None = 10.0  # clip the global gradient norm (None: no clipping)
     consistency_from: int | None = None  # iteration where L_p, L_proj join; None: the second lr step
     init_from: str | None = None  # checkpoint whose weights start a NEW run (fine-tuning; not a resume)
-    init_partial: bool = False  # init_from may differ in whole parts: its extra tensors are dropped, missing ones start fresh (ablations)
+    # init_from may differ in whole parts: its extra tensors are dropped, missing ones start fresh (ablations)
+    init_partial: bool = False
     # --- bookkeeping ---
     seed: int = 0  # data order, augmentation and RoI sampling all derive from it
     checkpoint_every: int = 500  # write last.safetensors + train_state.safetensors every N iterations
@@ -98,8 +99,8 @@ class TrainConfig:
         SGD (test/engine/test_overfit.py: SGD 0.02 after 100 steps still misses points by tens of px).
         """
         return cls(model=ModelConfig.compact(), short_side=None, flip_prob=0.5, box_jitter=0.05, batch_size=4,
-                   optimizer="adamw", lr=1e-3, max_iters=3000, lr_steps=(2250, 2700), warmup_iters=200, grad_clip_norm=10.0,
-                   checkpoint_every=250, eval_every=1000, log_every=1)
+                   optimizer="adamw", lr=1e-3, max_iters=3000, lr_steps=(2250, 2700), warmup_iters=200,
+                   grad_clip_norm=10.0, checkpoint_every=250, eval_every=1000, log_every=1)
 
     @classmethod
     def lite(cls) -> TrainConfig:
@@ -117,7 +118,7 @@ class TrainConfig:
 
     @classmethod
     def tiny(cls) -> TrainConfig:
-        """Tests: ModelConfig.tiny(), batch 2, a few dozen steps."""
+        """Tests: the ModelConfig.tiny model, batch 2, a few dozen steps."""
         return cls(model=ModelConfig.tiny(), short_side=None, flip_prob=0.0, box_jitter=0.0, batch_size=2,
                    lr=0.01, max_iters=20, lr_steps=(15, 18), warmup_iters=0, grad_clip_norm=10.0,
                    checkpoint_every=10, eval_every=0, log_every=1)

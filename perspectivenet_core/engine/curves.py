@@ -37,6 +37,7 @@ def read_stages(log_paths: Sequence[str | Path]) -> tuple[list[dict], list[dict]
     """The logs of consecutive runs (a fine-tuning run after the one it started from) as one history.
 
     Each run's iterations are shifted by the last iteration of the runs before it.
+
     Returns:
         ``(train records, validation records, the iteration where each later run starts)``.
     """
@@ -95,7 +96,8 @@ def plot_curves(log_path: str | Path | Sequence[str | Path], out_png: str | Path
     if val:
         its = [r["iter"] for r in val]
         keys = sorted({k for r in val for k in r if k not in ("iter", "split")})
-        losses, scores = [k for k in keys if k.startswith("val_loss")], [k for k in keys if not k.startswith("val_loss")]
+        losses, scores = ([k for k in keys if k.startswith("val_loss")],
+                          [k for k in keys if not k.startswith("val_loss")])
         for n, key in enumerate(losses):
             ax_val.plot(its, [r.get(key, float("nan")) for r in val], marker="o", ms=3, label=key,
                         color="black" if key == "val_loss" else colours[n % len(colours)])

@@ -44,7 +44,8 @@ class DistInfo:
 
 def init_distributed(device: torch.device) -> DistInfo:
     """Join the process group described by torchrun's ``RANK``/``WORLD_SIZE``/``LOCAL_RANK``
-    (gloo on CPU, nccl on CUDA); a single process without them."""
+    (gloo on CPU, nccl on CUDA); a single process without them.
+    """
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world <= 1:
         return DistInfo()

@@ -60,6 +60,7 @@ def detection_metrics_hook(records: Sequence[Any], root: str | Path | None, devi
     Args:
         records: ground-truth ImageRecords (images loaded from ``root``).
         class_names, config: the model's class names and ModelConfig (as a checkpoint holds them).
+
     Returns:
         A hook giving ``val_mAP3d`` (all classes), ``val_mAP3d_main`` (the paper's 10) and
         ``val_mAP2d``; a figure that is undefined (no detections, no ground truth) is left out.

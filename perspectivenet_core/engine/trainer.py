@@ -180,9 +180,11 @@ class Trainer:
 
         The checkpoint must hold this config's architecture (same tensor names and shapes),
         unless ``init_partial`` (an ablation row started from the full model: tensors it lacks
-        are dropped, tensors it adds start fresh, shared names must still fit), and with one exception: a run with ``camera_head: true`` may start from a checkpoint
+        are dropped, tensors it adds start fresh, shared names must still fit), and with one
+        exception: a run with ``camera_head: true`` may start from a checkpoint
         without one (it learns the camera on top of a trained detector); the camera head then
         keeps its fresh initialisation. The class mean sizes stay those of this run's training data.
+
         Raises:
             CheckpointError: unreadable file or tensors that do not fit the model.
         """

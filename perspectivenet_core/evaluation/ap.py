@@ -32,6 +32,7 @@ def pr_curve(scores: np.ndarray, tp: np.ndarray, ignored: np.ndarray, n_gt: int)
         scores (np.ndarray[D]), tp (np.ndarray[D] bool), ignored (np.ndarray[D] bool):
             one class's detections over all images.
         n_gt: regular ground truth of the class.
+
     Returns:
         precision, recall (np.ndarray[S]) at the S distinct scores of the non-ignored
         detections; recall is NaN when ``n_gt == 0``.

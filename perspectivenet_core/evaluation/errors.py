@@ -34,6 +34,7 @@ def perspective_point_errors(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
 
     Args:
         pred, gt (np.ndarray[N, 9, 2]): perspective points of matched pairs.
+
     Returns:
         np.ndarray[N, 9] distances in pixels.
 
@@ -62,6 +63,7 @@ def box_errors(pred: np.ndarray, gt: np.ndarray) -> dict[str, np.ndarray]:
 
     Args:
         pred, gt (np.ndarray[N, 7]): boxes in the ground truth's level frame.
+
     Returns:
         dict of arrays: ``center_m`` (N), ``distance_m`` (N), ``distance_rel`` (N),
         ``size_m`` (N, 3), ``size_rel`` (N, 3), ``yaw_deg`` (N), ``yaw_sym_deg`` (N).
@@ -140,8 +142,13 @@ def camera_errors(pred_pitch: np.ndarray, gt_pitch: np.ndarray, pred_roll: np.nd
                   gt_roll: np.ndarray) -> dict:
     """Pitch and roll errors (degrees) over images with a predicted camera.
 
+    All arrays are np.ndarray[I] of radians, one entry per image that has a prediction.
+
     Args:
-        arrays (np.ndarray[I]) of radians, one entry per image that has a prediction.
+        pred_pitch (np.ndarray[I]): predicted pitch, radians.
+        gt_pitch (np.ndarray[I]): ground-truth pitch, radians.
+        pred_roll (np.ndarray[I]): predicted roll, radians.
+        gt_roll (np.ndarray[I]): ground-truth roll, radians.
     """
     return {
         "n_images": int(len(gt_pitch)),

@@ -101,9 +101,9 @@ def _gt_arrays(rec: ImageRecord, cfg: EvalConfig) -> dict[str, Any]:
     trunc = np.array([o.truncation > cfg.max_truncation for o in objs], dtype=bool)
     boxes = np.array([o.box3d for o in objs], dtype=np.float64).reshape(-1, 7)
     for k, o in enumerate(objs):
-        for field in ("box3d", "box2d", "points"):
-            if not np.isfinite(np.asarray(getattr(o, field), dtype=np.float64)).all():
-                raise ValueError(f"ground truth image {rec.image_id}: object {k} ({o.category}): field {field!r} "
+        for field_name in ("box3d", "box2d", "points"):
+            if not np.isfinite(np.asarray(getattr(o, field_name), dtype=np.float64)).all():
+                raise ValueError(f"ground truth image {rec.image_id}: object {k} ({o.category}): field {field_name!r} "
                                  f"contains NaN or infinity")
     depth = level_to_camera(boxes[:, :3], np.array(rec.pitch), np.array(rec.roll))[:, 2]
     return {
@@ -174,6 +174,7 @@ def evaluate(gt_records: Sequence[ImageRecord], predictions: Any, config: EvalCo
             ``gt_records``, a list of results dicts, or ``{image_id: ImagePredictions}``
             (see predictions.as_image_predictions). Images without an entry have no detection.
         config: EvalConfig (default settings if None).
+
     Returns:
         The report dict (JSON-serialisable; AP values are fractions in [0, 1], None where
         undefined). See report.py for its layout on disk.

@@ -71,6 +71,7 @@ def _clip_lengths(px, pz, dx, dz, hx, hz, keep_shared: bool) -> np.ndarray:
         px, pz, dx, dz (P, 4): edge starts and steps in the rectangle's frame; hx, hz (P, 1).
         keep_shared: whether an edge on the rectangle's boundary line running the same
             way as the rectangle's edge there is kept (True for A's edges, False for B's).
+
     Returns:
         (P, 4) in [0, 1].
     """
@@ -114,10 +115,13 @@ def footprint_intersection(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
     Args:
         a, b (np.ndarray[P, 7]): box pairs ``(a[i], b[i])``.
+
     Returns:
         np.ndarray[P] areas in m².
     """
-    col = lambda x: x[:, None]
+    def col(x):
+        return x[:, None]
+
     ca, sa, cb, sb = np.cos(a[:, 6]), np.sin(a[:, 6]), np.cos(b[:, 6]), np.sin(b[:, 6])
     ct, st = ca * cb + sa * sb, sa * cb - ca * sb  # cos θ, sin θ
     hxa, hza, hxb, hzb = col(a[:, 3] / 2), col(a[:, 5] / 2), col(b[:, 3] / 2), col(b[:, 5] / 2)
@@ -144,7 +148,7 @@ def _vertical_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _iou3d_of_pairs(a: np.ndarray, b: np.ndarray, height: np.ndarray) -> np.ndarray:
-    """IoU of checked box pairs ``(a[i], b[i])`` whose vertical overlap is ``height[i]``: np.ndarray[P]."""
+    """The IoU of checked box pairs ``(a[i], b[i])`` whose vertical overlap is ``height[i]``: np.ndarray[P]."""
     out = np.zeros(len(a))
     for s in range(0, len(a), CHUNK):
         i = slice(s, s + CHUNK)
@@ -165,6 +169,7 @@ def iou3d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
 
     Args:
         boxes_a, boxes_b (np.ndarray[P, 7]): in the same level frame.
+
     Returns:
         np.ndarray[P] float64 in [0, 1].
     """
@@ -184,6 +189,7 @@ def iou3d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
     Args:
         boxes_a (np.ndarray[N, 7]), boxes_b (np.ndarray[M, 7]): ``(cx, cy, cz, dx, dy, dz, yaw)``
             in the same level frame. Zero-volume boxes have IoU 0.
+
     Returns:
         np.ndarray[N, M] float64 in [0, 1].
 
@@ -202,7 +208,7 @@ def iou3d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
 
 
 def _iou2d(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """IoU of broadcast (..., 4) arrays of (x1, y1, x2, y2) boxes; empty boxes have IoU 0."""
+    """The IoU of broadcast (..., 4) arrays of (x1, y1, x2, y2) boxes; empty boxes have IoU 0."""
     area_a = np.clip(a[..., 2] - a[..., 0], 0, None) * np.clip(a[..., 3] - a[..., 1], 0, None)
     area_b = np.clip(b[..., 2] - b[..., 0], 0, None) * np.clip(b[..., 3] - b[..., 1], 0, None)
     w = np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0])
@@ -213,7 +219,7 @@ def _iou2d(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def iou2d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
-    """IoU of the pairs ``(boxes_a[i], boxes_b[i])`` of (x1, y1, x2, y2) boxes: np.ndarray[P]."""
+    """The IoU of the pairs ``(boxes_a[i], boxes_b[i])`` of (x1, y1, x2, y2) boxes: np.ndarray[P]."""
     a, b = np.asarray(boxes_a, dtype=np.float64), np.asarray(boxes_b, dtype=np.float64)
     if a.shape != b.shape or a.ndim != 2 or a.shape[1] != 4:
         raise ValueError(f"iou2d_paired needs two (P, 4) arrays; got {a.shape} and {b.shape}")
@@ -221,11 +227,12 @@ def iou2d_paired(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
 
 
 def iou2d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
-    """IoU of every pair of image boxes.
+    """The IoU of every pair of image boxes.
 
     Args:
         boxes_a (np.ndarray[N, 4]), boxes_b (np.ndarray[M, 4]): ``(x1, y1, x2, y2)`` pixels
             (continuous coordinates: the area of a box is ``(x2 − x1)(y2 − y1)``).
+
     Returns:
         np.ndarray[N, M] float64 in [0, 1]; empty boxes have IoU 0.
 

@@ -107,6 +107,7 @@ def match_image(
         det_class (np.ndarray[D] int), gt_class (np.ndarray[G] int): classes; a detection
             only matches ground truth of its class (None: all one class). Greedy order and
             the max-detections cap are per class, so this equals matching class by class.
+
     Returns:
         GroupMatch (with ``gt_ignored`` (R, G): the ignore state of each GT per row).
     """
@@ -142,4 +143,3 @@ def match_image(
     tp = matched & ~on_ignored
     ignored = on_ignored | (~matched & det_out) | excluded
     return GroupMatch(tp=tp, ignored=ignored, gt_index=gt_index, n_gt=n_gt, gt_ignored=ignore)
-

@@ -105,8 +105,9 @@ def _from_level(boxes: np.ndarray, pitch: float, roll: float, rec: ImageRecord,
 
 
 def from_detections(image_id: int, det: Any, rec: ImageRecord, source: str = "<detections>") -> ImagePredictions:
-    """ImagePredictions from one Predictor ``Detections`` (duck-typed: class_names, scores,
-    boxes2d, points, boxes3d, pitch, roll; boxes3d in the level frame of its pitch/roll)."""
+    """``ImagePredictions`` from one Predictor ``Detections`` (duck-typed: class_names, scores,
+    boxes2d, points, boxes3d, pitch, roll; boxes3d in the level frame of its pitch/roll).
+    """
     where = f"{source}: image_id {image_id}"
     try:
         names = [str(n) for n in det.class_names]
@@ -206,8 +207,10 @@ def parse_results(results: Any, gt_records: Sequence[ImageRecord], *, source: st
         skipped: if given, records of categories our classes do not have (e.g. Omni3D's
             ``books``, which the GT reader skips too) are counted here by name instead of
             raising; the caller reports the counts.
+
     Returns:
         ``{image_id: ImagePredictions}`` for every GT image (empty where no detection).
+
     Raises:
         PredictionFormatError naming the source, the record and the field.
     """

@@ -30,7 +30,10 @@ def numpy_io(fn: Callable[..., Any]) -> Callable[..., Any]:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         if not any(isinstance(a, np.ndarray) for a in (*args, *kwargs.values())):
             return fn(*args, **kwargs)
-        conv = lambda a: torch.as_tensor(_positive_strides(a), dtype=torch.float64) if isinstance(a, np.ndarray) else a
+
+        def conv(a):
+            return torch.as_tensor(_positive_strides(a), dtype=torch.float64) if isinstance(a, np.ndarray) else a
+
         out = fn(*[conv(a) for a in args], **{k: conv(v) for k, v in kwargs.items()})
         return _to_numpy(out)
 

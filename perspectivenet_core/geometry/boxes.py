@@ -58,6 +58,7 @@ def box_corners(boxes: Tensor) -> Tensor:
 
     Args:
         boxes (Tensor[..., 7]): ``(cx, cy, cz, dx, dy, dz, yaw)``.
+
     Returns:
         Tensor[..., 8, 3]
 

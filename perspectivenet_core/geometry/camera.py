@@ -28,6 +28,7 @@ def project(points_c: Tensor, K: Tensor) -> Tensor:
     Args:
         points_c (Tensor[..., N, 3]): points in the camera optical frame, z > 0.
         K (Tensor[..., 3, 3]): intrinsics, broadcast over ``...``.
+
     Returns:
         Tensor[..., N, 2] pixel coordinates ``(u, v)``. Depths below MIN_DEPTH are
         clamped, so points behind the camera give finite but meaningless pixels.
@@ -50,6 +51,7 @@ def perspective_points(boxes: Tensor, K: Tensor, pitch: Tensor, roll: Tensor) ->
         boxes (Tensor[..., 7]): boxes in L.
         K (Tensor[..., 3, 3]), pitch, roll (Tensor[...] or float): the camera,
             broadcast over the boxes' leading dimensions.
+
     Returns:
         Tensor[..., 9, 2] pixels.
     """
@@ -67,6 +69,7 @@ def backproject(uv: Tensor, distance: Tensor, K: Tensor, pitch: Tensor, roll: Te
     Args:
         uv (Tensor[..., 2]): pixels; distance (Tensor[...]): metres (Euclidean, from
             the camera centre, not depth); K (Tensor[..., 3, 3]); pitch, roll (Tensor[...]).
+
     Returns:
         Tensor[..., 3] in L.
 
@@ -96,6 +99,7 @@ def normalize_points(points: Tensor, rois: Tensor) -> Tensor:
 
     Args:
         points (Tensor[..., P, 2]): pixels; rois (Tensor[..., 4]): ``(x1, y1, x2, y2)``.
+
     Returns:
         Tensor[..., P, 2]; a point inside the RoI maps into [0.25, 0.75].
 

@@ -76,6 +76,7 @@ def flip_annotation(
     Args:
         width: image width W in pixels; K (Tensor[3, 3]); roll: radians;
         boxes3d (Tensor[N, 7]) in L; boxes2d (Tensor[N, 4]); points (Tensor[N, 9, 2]).
+
     Returns:
         (K, roll, boxes3d, boxes2d, points) of the mirrored image.
     """

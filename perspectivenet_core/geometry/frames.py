@@ -36,6 +36,7 @@ def rot_x(angle: Tensor) -> Tensor:
 
     Args:
         angle (Tensor[...]): radians.
+
     Returns:
         Tensor[..., 3, 3]
     """
@@ -71,6 +72,7 @@ def R_cl(pitch: Tensor, roll: Tensor) -> Tensor:
     Args:
         pitch (Tensor[...]): radians, > 0 looking down.
         roll (Tensor[...]): radians.
+
     Returns:
         Tensor[..., 3, 3] with ``p_C = R_cl @ p_L``.
 
@@ -109,6 +111,7 @@ def pitch_roll_from_gravity(g: Tensor) -> tuple[Tensor, Tensor]:
 
     Args:
         g (Tensor[..., 3]): gravity direction in the camera optical frame.
+
     Returns:
         (pitch, roll), each Tensor[...].
 
@@ -128,6 +131,7 @@ def level_to_camera(points_l: Tensor, pitch: Tensor, roll: Tensor) -> Tensor:
 
     Args:
         points_l (Tensor[..., N, 3]): points in L; ``pitch``/``roll`` broadcast over ``...``.
+
     Returns:
         Tensor[..., N, 3] in C.
     """
@@ -150,6 +154,7 @@ def matrix_to_quaternion(R: Tensor) -> Tensor:
 
     Args:
         R (Tensor[..., 3, 3])
+
     Returns:
         Tensor[..., 4]
 

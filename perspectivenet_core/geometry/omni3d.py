@@ -44,6 +44,7 @@ def box3d_to_omni3d(boxes: Tensor, pitch: Tensor, roll: Tensor) -> tuple[Tensor,
 
     Args:
         boxes (Tensor[..., 7]); pitch, roll (Tensor[...] or float) of the image.
+
     Returns:
         center_cam (Tensor[..., 3]), dimensions (Tensor[..., 3]) as ``[dz, dy, dx]``,
         R_cam (Tensor[..., 3, 3]), bbox3D_cam (Tensor[..., 8, 3]) in Omni3D's order.
@@ -75,8 +76,10 @@ def omni3d_to_box3d(
         gravity (Tensor[3] or Tensor[..., 3], optional): the image's gravity in C. If
             given, every ``R_cam[:, 1]`` must agree with it within ``tol`` radians and
             the boxes are expressed in the level frame of this gravity.
+
     Returns:
         boxes (Tensor[..., 7]), pitch (Tensor[...]), roll (Tensor[...]).
+
     Raises:
         NotGravityAlignedError: ``R_cam`` is not a rotation, or its y axis is not
             gravity. Nothing is silently projected.

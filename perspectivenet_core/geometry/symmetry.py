@@ -62,6 +62,7 @@ def relabellings(boxes: Tensor, points: Tensor, turns: Tensor) -> tuple[Tensor, 
         boxes (Tensor[N, 7]): (cx, cy, cz, dx, dy, dz, yaw) in L.
         points (Tensor[N, 9, 2]): perspective points [centre, a … h] of those boxes.
         turns (Tensor[N] int): order of symmetry of each object (1, 2 or 4).
+
     Returns:
         (Tensor[N, 4, 7], Tensor[N, 4, 9, 2]); labelling 0 is the input itself.
 
@@ -98,7 +99,9 @@ def symmetric_yaw_error(pred_yaw: Tensor, gt_yaw: Tensor, turns: Tensor) -> Tens
     """|wrap(ŷ − y)| modulo the object's symmetry, radians in [0, π / turns].
 
     Args:
-        pred_yaw, gt_yaw (Tensor[N]) radians; turns (Tensor[N]) 1, 2 or 4.
+        pred_yaw (Tensor[N]): predicted yaw, radians.
+        gt_yaw (Tensor[N]): ground-truth yaw, radians.
+        turns (Tensor[N]): order of symmetry of each object, 1, 2 or 4.
 
     >>> symmetric_yaw_error(torch.tensor([3.0]), torch.tensor([0.0]), torch.tensor([2])).round(decimals=4)
     tensor([0.1416])
@@ -114,6 +117,7 @@ def best_relabelled_points(pred_points: Tensor, gt_points: Tensor, turns: Tensor
 
     Args:
         pred_points, gt_points (Tensor[N, 9, 2]) pixels; turns (Tensor[N]).
+
     Returns:
         Tensor[N, 9, 2]: per object, the labelling with the least mean point distance.
     """

@@ -34,7 +34,7 @@ RESNET_RETURN_LAYERS = {"layer1": "0", "layer2": "1", "layer3": "2", "layer4": "
 
 
 def norm_layer(cfg: ModelConfig) -> Callable[[int], nn.Module]:
-    """The ``norm_layer(num_channels)`` factory selected by ``cfg.norm``."""
+    """The norm-layer factory (``num_channels`` -> module) selected by ``cfg.norm``."""
     if cfg.norm == "gn":
         return lambda ch: nn.GroupNorm(math.gcd(cfg.gn_groups, ch), ch)
     if cfg.norm == "bn":
@@ -105,7 +105,6 @@ def _load_weights(module: nn.Module, path: str | None, *, prefix: str, skip: tup
         raise ValueError(f"backbone_weights {str(file)!r}: shape mismatch at {bad[:5]}")
     result = module.load_state_dict(state, strict=False)
     assert not result.unexpected_keys and set(result.missing_keys) <= set(module.state_dict()) - set(own)
-
 
 
 #: timm's EfficientNet-Lite0 stages that feed the FPN: strides 8, 16, 32 (40, 112, 320 channels).

@@ -71,6 +71,7 @@ class BinResidualCoder:
 
         Args:
             logits (Tensor[..., B]): bin scores; residuals (Tensor[..., B]): one residual per bin.
+
         Returns:
             Tensor[...]; differentiable with respect to the residuals.
         """
@@ -84,6 +85,7 @@ def encode_size(size: Tensor, mean_size: Tensor) -> Tensor:
 
     Args:
         size (Tensor[..., 3]): (dx, dy, dz) metres; mean_size (Tensor[..., 3]): the class's mean.
+
     Returns:
         Tensor[..., 3]
 

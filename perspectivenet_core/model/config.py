@@ -71,14 +71,19 @@ class ModelConfig:
 
     # --- backbone
     backbone: BackboneName = "resnet50"  # ResNet-FPN (the paper's is resnet50) or light mobilenet_v3_large-FPN
-    norm: NormName = "gn"  # backbone + FPN norm: GroupNorm (default, from scratch), BatchNorm, or frozen BN (needs weights)
+    # backbone + FPN norm: GroupNorm (default, from scratch), BatchNorm, or frozen BN (needs weights)
+    norm: NormName = "gn"
     gn_groups: int = 32  # GroupNorm groups (reduced to gcd(groups, channels) for narrow layers)
     fpn_channels: int = 256  # FPN width = channels of the RoIAlign features (256 in the paper)
-    backbone_weights: str | None = None  # trunk weights: a local state-dict file, or "imagenet" (efficientnet_lite0: the installed wheel's); never downloaded
-    freeze_at: int = 0  # trunk stages kept frozen (efficientnet_lite0: 1 = stem, 2 = + stride-2 blocks, 3 = + stride-4 blocks)
+    # trunk weights: a local state-dict file, or "imagenet" (efficientnet_lite0: the installed wheel's); never
+    # downloaded
+    backbone_weights: str | None = None
+    # trunk stages kept frozen (efficientnet_lite0: 1 = stem, 2 = + stride-2 blocks, 3 = + stride-4 blocks)
+    freeze_at: int = 0
 
     # --- RPN (torchvision RegionProposalNetwork)
-    anchor_sizes: tuple[int, ...] = (32, 64, 128, 256, 512)  # one size per FPN level (ResNet) / all sizes per level (MobileNet)
+    # one size per FPN level (ResNet) / all sizes per level (MobileNet)
+    anchor_sizes: tuple[int, ...] = (32, 64, 128, 256, 512)
     aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)  # anchor height/width ratios
     rpn_pre_nms_top_n_train: int = 2000  # proposals kept per level before NMS, training
     rpn_pre_nms_top_n_test: int = 1000  # ... at test time
@@ -104,15 +109,20 @@ class ModelConfig:
 
     # --- perspective-point branch
     pp_branch: PPBranch = "template"  # templates (paper), heatmaps (Mask R-CNN keypoint style), or none (S1)
-    num_templates: int = 8  # K templates per class: a few viewpoint modes per class (front/side/corner views) at small cost (C·K·18 outputs)
-    template_range: tuple[float, float] = (0.0, 1.0)  # template output range in the extended RoI: sigmoid scaled to (lo, hi); the paper's is (0, 1)
-    template_init: Literal["random", "data"] = "random"  # "data": a new run starts each template at a k-means centre of the GT point sets
+    # K templates per class: a few viewpoint modes per class (front/side/corner views) at small cost (C·K·18 outputs)
+    num_templates: int = 8
+    # template output range in the extended RoI: sigmoid scaled to (lo, hi); the paper's is (0, 1)
+    template_range: tuple[float, float] = (0.0, 1.0)
+    # "data": a new run starts each template at a k-means centre of the GT point sets
+    template_init: Literal["random", "data"] = "random"
     heatmap_roi_size: int = 14  # RoIAlign size of the heatmap branch (of the extended RoI)
     heatmap_conv_dims: tuple[int, ...] = (512,) * 8  # conv layers of the heatmap head (KeypointRCNNHeads)
 
     # --- 3D branch and fusion
-    fusion: Fusion = "gate"  # f = f_3d + g·f_pp with g = σ(FC(f_pp)) ("gate"), g = 1 ("sum"), g ∈ {0,1} ("hard_gate"), f = f_3d ("none")
-    distance_range: tuple[float, float] = (0.0, 10.0)  # metres covered by the distance bins (outside: residual extrapolates)
+    # f = f_3d + g·f_pp with g = σ(FC(f_pp)) ("gate"), g = 1 ("sum"), g ∈ {0,1} ("hard_gate"), f = f_3d ("none")
+    fusion: Fusion = "gate"
+    # metres covered by the distance bins (outside: residual extrapolates)
+    distance_range: tuple[float, float] = (0.0, 10.0)
     distance_bins: int = 10  # distance bins (1 m wide by default)
     yaw_bins: int = 12  # yaw bins over [−π, π) (30° wide)
 
@@ -125,9 +135,12 @@ class ModelConfig:
 
     # --- losses
     use_pp_loss: bool = True  # L_pp on (False: S1, S6, which have no perspective-point branch)
-    use_perspective_loss: bool = True  # L_p = L_d1 + L_d2 + L_grav once set_consistency_losses(True) (False: S1, S4, S6)
+    # L_p = L_d1 + L_d2 + L_grav once set_consistency_losses(True) (False: S1, S4, S6)
+    use_perspective_loss: bool = True
     use_proj_loss: bool = True  # L_proj once set_consistency_losses(True) (False: S5, S6)
-    symmetry_aware: bool = False  # 3D-side losses take the best of the GT's equivalent relabellings (categories.SYMMETRY_TURNS); False: the paper's fixed order
+    # 3D-side losses take the best of the GT's equivalent relabellings (categories.SYMMETRY_TURNS); False: the paper's
+    # fixed order
+    symmetry_aware: bool = False
     loss: LossConfig = field(default_factory=LossConfig)  # weights of every loss term
 
     def __post_init__(self) -> None:
@@ -158,8 +171,8 @@ class ModelConfig:
         if not 0 <= self.freeze_at <= MAX_FREEZE_AT:
             raise ValueError(f"ModelConfig.freeze_at={self.freeze_at!r} must be in 0..{MAX_FREEZE_AT}")
         if self.freeze_at and self.backbone != "efficientnet_lite0":
-            raise ValueError(f"ModelConfig.freeze_at={self.freeze_at} is implemented for backbone='efficientnet_lite0'; "
-                             f"got backbone={self.backbone!r}")
+            raise ValueError(f"ModelConfig.freeze_at={self.freeze_at} is implemented for "
+                             f"backbone='efficientnet_lite0'; got backbone={self.backbone!r}")
         if self.freeze_at and self.backbone_weights is None:
             raise ValueError("ModelConfig.freeze_at > 0 needs backbone_weights: frozen random layers learn nothing")
         if self.template_init not in ("random", "data"):
@@ -209,7 +222,8 @@ class ModelConfig:
             backbone="efficientnet_lite0", norm="frozen_bn", backbone_weights=IMAGENET, freeze_at=3,
             image_mean=TF_LITE_MEAN, image_std=TF_LITE_STD, fpn_channels=128, fc_dim=256,
             min_size=240, max_size=320, anchor_sizes=(24, 48, 96, 192), num_templates=4,
-            template_range=(-0.5, 1.5), template_init="data", heatmap_conv_dims=(128,) * 4, camera_head=True, symmetry_aware=True,
+            template_range=(-0.5, 1.5), template_init="data", heatmap_conv_dims=(128,) * 4, camera_head=True,
+            symmetry_aware=True,
             rpn_pre_nms_top_n_test=300, rpn_post_nms_top_n_test=300,
             rpn_pre_nms_top_n_train=600, rpn_post_nms_top_n_train=300, box_batch_size_per_image=64,
             sampling_ratio=1,

@@ -103,6 +103,7 @@ def soft_argmax(logits: Tensor) -> Tensor:
 
     Args:
         logits (Tensor[N, P, H, W]).
+
     Returns:
         Tensor[N, P, 2] as (x, y).
     """

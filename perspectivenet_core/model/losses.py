@@ -86,6 +86,7 @@ def concurrency_loss(points: Tensor, edges: tuple[tuple[int, int], ...]) -> Tens
     Args:
         points (Tensor[N, 9, 2]): perspective points (any affine image coordinates).
         edges: corner index pairs (``X_EDGES`` or ``Z_EDGES``).
+
     Returns:
         scalar in [0, 1] (mean of squared determinants).
     """
@@ -102,6 +103,7 @@ def vertical_vanishing_point(rois: Tensor, K: Tensor, pitch: Tensor, roll: Tenso
 
     Args:
         rois (Tensor[N, 4]) pixels; K (Tensor[N, 3, 3]); pitch, roll (Tensor[N]).
+
     Returns:
         Tensor[N, 3]; may lie at infinity (third component 0).
     """
@@ -119,6 +121,7 @@ def gravity_loss(points: Tensor, vanishing_point: Tensor) -> Tensor:
     Args:
         points (Tensor[N, 9, 2]): normalised extended-RoI coordinates.
         vanishing_point (Tensor[N, 3]): from :func:`vertical_vanishing_point`, same coordinates.
+
     Returns:
         scalar in [0, 1].
     """
@@ -139,7 +142,10 @@ def bin_residual_loss(logits: Tensor, residuals: Tensor, target_bin: Tensor, tar
     """CE over bins + smooth L1 of the ground-truth bin's residual (L_dis, L_ori, camera).
 
     Args:
-        logits, residuals (Tensor[N, B]); target_bin (Tensor[N] int64); target_res (Tensor[N]).
+        logits (Tensor[N, B]): bin scores.
+        residuals (Tensor[N, B]): residual per bin.
+        target_bin (Tensor[N] int64): ground-truth bin.
+        target_res (Tensor[N]): ground-truth residual in that bin.
     """
     if logits.shape[0] == 0:
         return _zero(logits, residuals)
@@ -165,9 +171,15 @@ def projection_loss(pred_boxes3d: Tensor, gt_points: Tensor, rois: Tensor, K: Te
                     roll: Tensor) -> Tensor:
     """L_proj: MSE between the projected predicted box and the GT points, normalised in the RoI.
 
+    Both sides are clamped to TARGET_RANGE.
+
     Args:
-        pred_boxes3d (Tensor[N, 7]) in L; gt_points (Tensor[N, 9, 2]) pixels; rois (Tensor[N, 4])
-        pixels; K (Tensor[N, 3, 3]); pitch, roll (Tensor[N]). Both sides are clamped to TARGET_RANGE.
+        pred_boxes3d (Tensor[N, 7]): predicted boxes in L.
+        gt_points (Tensor[N, 9, 2]): GT perspective points, pixels.
+        rois (Tensor[N, 4]): RoIs, pixels.
+        K (Tensor[N, 3, 3]): camera intrinsics.
+        pitch (Tensor[N]): camera pitch.
+        roll (Tensor[N]): camera roll.
     """
     if pred_boxes3d.shape[0] == 0:
         return _zero(pred_boxes3d)
@@ -180,7 +192,9 @@ def center_offset_loss(pred: Tensor, gt_center: Tensor, rois: Tensor) -> Tensor:
     """S1: smooth L1 of the projected centre as an offset from the RoI centre in RoI sizes.
 
     Args:
-        pred (Tensor[N, 2]) predicted offsets; gt_center (Tensor[N, 2]) pixels; rois (Tensor[N, 4]).
+        pred (Tensor[N, 2]): predicted offsets.
+        gt_center (Tensor[N, 2]): GT projected centre, pixels.
+        rois (Tensor[N, 4]): RoIs, pixels.
     """
     if pred.shape[0] == 0:
         return _zero(pred)

@@ -93,13 +93,15 @@ class PerspectiveNet(nn.Module):
 
     def forward(self, images: list[Tensor], targets: list[dict[str, Tensor]] | None = None,
                 cameras: list[dict[str, Tensor | None]] | None = None):
-        """
+        """Losses (training) or detections (eval) of a batch of images.
+
         Args:
             images (list[Tensor[3, H, W]]): float in [0, 1].
             targets (list[dict]): training only; SceneDataset keys ("boxes" (N, 4) px, "labels" (N) 1..C,
                 "boxes3d" (N, 7) L, "points" (N, 9, 2) px, "K" (3, 3), "pitch", "roll" (), "ignore" (N)).
             cameras (list[dict]): eval only; per image "K" (3, 3) and "pitch" / "roll" (Tensor () or None:
                 None uses the camera head's estimate).
+
         Returns:
             training: dict of weighted losses ``loss_*``; eval: per image dict "boxes" (N, 4), "labels" (N),
             "scores" (N), "points" (N, 9, 2) px of the input image, "boxes3d" (N, 7) in L, "pitch", "roll" ().
@@ -190,8 +192,10 @@ class PerspectiveNet(nn.Module):
         pb, pr = self.pitch_coder.encode(pitch)
         rb, rr = self.roll_coder.encode(roll)
         return {
-            "loss_cam_pitch": self.camera_weight * L.bin_residual_loss(cam_out["pitch_logits"], cam_out["pitch_res"], pb, pr),
-            "loss_cam_roll": self.camera_weight * L.bin_residual_loss(cam_out["roll_logits"], cam_out["roll_res"], rb, rr),
+            "loss_cam_pitch": self.camera_weight * L.bin_residual_loss(cam_out["pitch_logits"], cam_out["pitch_res"],
+                                                                       pb, pr),
+            "loss_cam_roll": self.camera_weight * L.bin_residual_loss(cam_out["roll_logits"], cam_out["roll_res"],
+                                                                      rb, rr),
         }
 
 

@@ -43,7 +43,8 @@ class LossSwitches:
     use_pp_loss: bool  # L_pp
     use_perspective_loss: bool  # L_p = L_d1 + L_d2 + L_grav (once enabled by set_consistency_losses)
     use_proj_loss: bool  # L_proj (once enabled by set_consistency_losses)
-    symmetry_turns: Tensor | None = None  # (C,) order of symmetry per class: the 3D-side targets take the best labelling; None: fixed order
+    # (C,) order of symmetry per class: the 3D-side targets take the best labelling; None: fixed order
+    symmetry_turns: Tensor | None = None
 
 
 class PerspectiveRoIHeads(RoIHeads):
@@ -86,6 +87,7 @@ class PerspectiveRoIHeads(RoIHeads):
             rois (list[Tensor[N_i, 4]]): per image, pixels; classes (Tensor[N]): 0-based class index
                 selecting the class-specific outputs; K (Tensor[N, 3, 3]), pitch, roll (Tensor[N]):
                 each RoI's camera; mean_sizes (Tensor[N, 3]): class mean size of each RoI.
+
         Returns:
             dict with "points" (Tensor[N, 9, 2] normalised, absent in S1), "heatmaps" (heatmap
             branch), "offset" (S1), "dist_logits"/"dist_res" (N, Bd), "yaw_logits"/"yaw_res" (N, By),
@@ -169,6 +171,7 @@ class PerspectiveRoIHeads(RoIHeads):
         Args:
             out: :meth:`forward_3d`'s outputs; boxes (Tensor[N, 4]) RoIs; gt3d (Tensor[N, 7]);
             gt_points (Tensor[N, 9, 2]) pixels; classes (Tensor[N]) 0-based; mean_sizes (Tensor[N, 3]).
+
         Returns:
             (Tensor[N, 7], Tensor[N, 9, 2]) the chosen labelling of each RoI's GT.
         """
@@ -221,7 +224,8 @@ class PerspectiveRoIHeads(RoIHeads):
     def forward(self, features: dict[str, Tensor], proposals: list[Tensor], image_shapes: list[tuple[int, int]],
                 targets: list[dict[str, Tensor]] | None = None, cameras: list[dict[str, Tensor]] | None = None,
                 class_mean_sizes: Tensor | None = None) -> tuple[list[dict[str, Tensor]], dict[str, Tensor]]:
-        """
+        """Detections (eval) or losses (training) of the RoI heads for the proposals.
+
         Args:
             features (dict[str, Tensor]): FPN levels; proposals (list[Tensor[N_i, 4]]);
             image_shapes (list[(H, W)]) of the resized images;
@@ -229,6 +233,7 @@ class PerspectiveRoIHeads(RoIHeads):
                 ignored objects, "boxes3d", "points");
             cameras (list[dict]): per image "K" (3, 3) scaled to the resized image, "pitch", "roll" ();
             class_mean_sizes (Tensor[C, 3]).
+
         Returns:
             (detections: list of dicts "boxes", "labels", "scores", "points" (N, 9, 2), "boxes3d" (N, 7)
             in resized pixels / L; losses: dict ``loss_*``).
@@ -278,4 +283,3 @@ def _per_roi(cameras: list[dict[str, Tensor]], counts: list[int], like: Tensor) 
         return torch.cat(parts) if parts else like.new_zeros((0, *shape))
 
     return rep("K", (3, 3)), rep("pitch", ()), rep("roll", ())
-

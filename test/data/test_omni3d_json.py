@@ -67,8 +67,8 @@ def test_written_fields_follow_omni3d(tmp_path, make_record):
 def _omni3d_file(tmp_path, rec, extra_anns=()):
     """An Omni3D-like JSON written by hand: only Omni3D's fields and category names."""
     names = {"bed": "bed", "bookshelf": "bookcase", "night_stand": "night stand", "garbage_bin": "bin"}
-    categories = [{"id": i, "name": n, "supercategory": ""} for i, n in enumerate(["bed", "bookcase", "night stand",
-                                                                                    "bin", "door"])]
+    categories = [{"id": i, "name": n, "supercategory": ""}
+                  for i, n in enumerate(["bed", "bookcase", "night stand", "bin", "door"])]
     cat_id = {c["name"]: c["id"] for c in categories}
     boxes = np.stack([o.box3d for o in rec.objects])
     center, dims, R, corners = box3d_to_omni3d(boxes, rec.pitch, rec.roll)
@@ -151,10 +151,12 @@ def test_image_without_objects_gets_zero_pitch_roll_and_a_warning(tmp_path, make
     (lambda d: d["annotations"][2].__setitem__("dimensions", [1, 2]),
      r"annotation 12 \(image 7\): field 'dimensions' must have shape \(3,\); got \(2,\)"),
     (lambda d: d["images"][0].__setitem__("K", [[1, 0], [0, 1]]), r"image 7: field 'K' must have shape"),
-    (lambda d: d["images"][0].__setitem__("K", [[0, 0, 1], [0, 1, 1], [0, 0, 1]]), r"image 7: field 'K' is not a camera"),
+    (lambda d: d["images"][0].__setitem__("K", [[0, 0, 1], [0, 1, 1], [0, 0, 1]]),
+     r"image 7: field 'K' is not a camera"),
     (lambda d: d["annotations"][3]["dimensions"].__setitem__(0, -0.2),
      r"annotation 13 \(image 7\): field 'dimensions' must be positive"),
-    (lambda d: d["annotations"][0].__setitem__("valid3D", "yes"), r"annotation 10 \(image 7\): field 'valid3D' must be"),
+    (lambda d: d["annotations"][0].__setitem__("valid3D", "yes"),
+     r"annotation 10 \(image 7\): field 'valid3D' must be"),
     (lambda d: d["images"][0].pop("width"), r"image 7: field 'width' is missing"),
     (lambda d: d["annotations"][0].__setitem__("image_id", 8), r"annotation 10: field 'image_id' = 8 names no image"),
     (lambda d: d.pop("images"), r"top level: field 'images' is missing"),

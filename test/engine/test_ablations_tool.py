@@ -1,5 +1,6 @@
 """tools/ablations.py (make ablations) end to end at toy scale: real training runs of the rows from one
-checkpoint, real evaluations, the seed pair, the table, the plot and the heatmap figure."""
+checkpoint, real evaluations, the seed pair, the table, the plot and the heatmap figure.
+"""
 import json
 import sys
 from pathlib import Path

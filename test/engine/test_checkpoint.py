@@ -200,4 +200,5 @@ def test_load_model_does_not_need_the_training_time_backbone_file(tmp_path):
     path = save_checkpoint(tmp_path / "c.safetensors", model, config=config, class_names=CLASSES, provenance={})
     loaded, meta = load_model(path)
     assert meta.config["backbone_weights"].endswith("resnet18.pth")
-    assert torch.equal(loaded.state_dict()["backbone.body.conv1.weight"], model.state_dict()["backbone.body.conv1.weight"])
+    assert torch.equal(loaded.state_dict()["backbone.body.conv1.weight"],
+                       model.state_dict()["backbone.body.conv1.weight"])

@@ -40,7 +40,8 @@ def test_a_bad_log_line_names_the_file_and_line(tmp_path):
 
 def test_extra_validation_points_join_the_plot(tmp_path, monkeypatch):
     """The recipe draws each stage's final validation mAP; without a logged validation run the panel
-    would say 'no validation runs'."""
+    would say 'no validation runs'.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

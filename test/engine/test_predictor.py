@@ -80,7 +80,8 @@ def test_output_shapes_and_dtypes(predictor):
 
 def test_outputs_are_in_input_pixels_exactly(predictor):
     """A 2x nearest-upsampled image (K scaled alike) reaches the network as the same tensor, so its
-    detections are the small image's mapped by u -> 2(u + 1/2) - 1/2."""
+    detections are the small image's mapped by u -> 2(u + 1/2) - 1/2.
+    """
     small = _image(128, 170, seed=3)  # the tiny model's native size: no resize
     big = np.repeat(np.repeat(small, 2, axis=0), 2, axis=1)
     K_big = scale_intrinsics(K0, 2.0, 2.0)

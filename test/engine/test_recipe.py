@@ -119,10 +119,11 @@ def test_existing_splits_are_kept_and_a_finished_run_is_not_retrained(tmp_path, 
 
 
 @pytest.mark.parametrize("val_maps, chosen", [((0.30, 0.25), "default"), ((0.20, 0.25), "default_ft"),
-                                               ((0.25, 0.25), "default_ft")])
+                                              ((0.25, 0.25), "default_ft")])
 def test_the_best_validation_map_is_selected_tested_and_published(tmp_path, monkeypatch, capsys, val_maps, chosen):
     """Selection logic only: the evaluation CLI is replaced by a writer of its report.json (the real
-    evaluation runs in test_tiny_recipe_end_to_end_and_rerun)."""
+    evaluation runs in test_tiny_recipe_end_to_end_and_rerun).
+    """
     cache = tmp_path / "cache"
     for stage in TWO_STAGES:
         (cache / "runs" / stage.name).mkdir(parents=True)
@@ -178,7 +179,8 @@ def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
         data = json.loads((cache / "synthrooms" / split.name / "synthrooms.json").read_text())
         assert data["images"][0]["id"] == split.seed
         assert not (cache / "synthrooms" / f".{split.name}.tmp").exists()
-    assert json.loads((cache / "synthrooms" / "test_730x530" / "synthrooms.json").read_text())["images"][0]["width"] == 146
+    assert json.loads(
+        (cache / "synthrooms" / "test_730x530" / "synthrooms.json").read_text())["images"][0]["width"] == 146
     from perspectivenet_core.checkpoint import load_checkpoint, read_metadata
 
     load_checkpoint(pub / "default.safetensors")

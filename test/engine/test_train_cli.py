@@ -114,7 +114,8 @@ def test_init_from_bad_checkpoints_are_one_line_errors_naming_the_file(synth_jso
 
 def test_init_from_may_add_a_camera_head_and_nothing_else(synth_json, tmp_path, capsys):
     """A detector trained without the camera head can learn the camera in a fine-tune (the shipped
-    model's last stage); every other tensor must still fit, and the head cannot be dropped."""
+    model's last stage); every other tensor must still fit, and the head cannot be dropped.
+    """
     from perspectivenet_core.checkpoint import load_checkpoint
 
     common = ["--data", str(synth_json), "--device", "cpu", "--no-progress"]
@@ -150,7 +151,8 @@ def test_init_from_may_add_a_camera_head_and_nothing_else(synth_json, tmp_path, 
 
 def test_init_partial_starts_an_ablation_row_from_the_full_models_weights(synth_json, tmp_path, capsys):
     """S6 has no perspective branch: from the full model its branch tensors are dropped, its offset
-    head starts fresh, everything shared is the full model's."""
+    head starts fresh, everything shared is the full model's.
+    """
     from perspectivenet_core.checkpoint import load_checkpoint
     from perspectivenet_core.engine.config import TrainConfig
     from perspectivenet_core.model.config import ablation

@@ -52,7 +52,10 @@ def test_edges_follow_the_object_axes_for_any_yaw(b):
     dx, dy, dz = box[3:6]
     R = R_y_by_hand(box[6])
     corners = G.box_corners(box)
-    edge = lambda pair: corners[pair[1]] - corners[pair[0]]
+
+    def edge(pair):
+        return corners[pair[1]] - corners[pair[0]]
+
     for pair in G.VERTICAL_EDGES:  # ae bf cg dh: parallel to y (gravity), pointing down
         np.testing.assert_allclose(edge(pair), [0.0, dy, 0.0], atol=1e-12)
     for pair in G.Z_EDGES:  # ad bc eh fg: along the object's z axis

@@ -75,8 +75,8 @@ def test_projection_then_scaling_equals_projection_with_scaled_K(scene, sx, sy):
     b, K, pitch, roll = scene
     pts = G.perspective_points(b, K, pitch, roll)
     K2 = G.scale_intrinsics(K, np.array(sx), np.array(sy))
-    np.testing.assert_allclose(G.perspective_points(b, K2, pitch, roll), G.scale_points(pts, np.array(sx), np.array(sy)),
-                               atol=1e-8)
+    np.testing.assert_allclose(G.perspective_points(b, K2, pitch, roll),
+                               G.scale_points(pts, np.array(sx), np.array(sy)), atol=1e-8)
 
 
 def test_resizing_maps_the_image_extent_to_the_new_extent():

@@ -36,5 +36,6 @@ def test_every_box_is_in_view():
     boxes, labels = picture.scene()
     assert len(labels) == len(boxes) >= 3 and len(set(np.round(boxes[:, 6], 3))) == len(boxes)  # different yaws
     pts = G.perspective_points(boxes, picture.K, np.array(picture.PITCH), np.array(picture.ROLL))
-    assert (pts[..., 0] > 0).all() and (pts[..., 0] < 639).all() and (pts[..., 1] > 0).all() and (pts[..., 1] < 479).all()
+    assert ((pts[..., 0] > 0).all() and (pts[..., 0] < 639).all()
+            and (pts[..., 1] > 0).all() and (pts[..., 1] < 479).all())
     np.testing.assert_allclose(G.box_corners(boxes)[:, list(G.BOTTOM_FACE), 1], picture.CAMERA_HEIGHT)  # on the floor

@@ -1,5 +1,6 @@
 """Gradients: finite for every public function (also at yaw = pitch = roll = 0 and on the
-image border), and correct (``gradcheck`` in float64) for the functions the losses use."""
+image border), and correct (``gradcheck`` in float64) for the functions the losses use.
+"""
 import inspect
 
 import numpy as np

@@ -27,7 +27,8 @@ def test_numpy_and_torch_agree(name, degenerate):
     out_t = _flat(fn(*[torch.from_numpy(a.copy()) for a in args]))  # tensors cannot have negative strides
     assert len(out_np) == len(out_t)
     for a, t in zip(out_np, out_t):
-        assert isinstance(a, np.ndarray) and a.dtype == np.float64, f"{name} returned {type(a)} {getattr(a, 'dtype', '')}"
+        assert isinstance(a, np.ndarray) and a.dtype == np.float64, \
+            f"{name} returned {type(a)} {getattr(a, 'dtype', '')}"
         assert isinstance(t, torch.Tensor) and t.dtype == torch.float64
         np.testing.assert_allclose(a, t.numpy(), rtol=1e-12, atol=1e-12)
         assert np.isfinite(a).all()

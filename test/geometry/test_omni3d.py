@@ -17,8 +17,8 @@ OMNI3D_SIGNS = np.array([
 
 
 def omni3d_vertices(center_cam, dimensions, R_cam):
-    w, h, l = dimensions
-    return center_cam + (OMNI3D_SIGNS * [l / 2, h / 2, w / 2]) @ R_cam.T
+    w, h, length = dimensions
+    return center_cam + (OMNI3D_SIGNS * [length / 2, h / 2, w / 2]) @ R_cam.T
 
 
 @FAST

@@ -12,7 +12,8 @@ def _one_hot_logits(bins, n):
 
 def test_bins_round_trip_inside_and_outside_range():
     coder = BinResidualCoder(0.0, 10.0, 10)
-    x = torch.cat([torch.linspace(0.0, 9.999, 101, dtype=torch.float64), torch.tensor([-0.7, 12.3], dtype=torch.float64)])
+    x = torch.cat([torch.linspace(0.0, 9.999, 101, dtype=torch.float64),
+                   torch.tensor([-0.7, 12.3], dtype=torch.float64)])
     b, r = coder.encode(x)
     assert b.min() >= 0 and b.max() <= 9
     inside = (x >= 0) & (x < 10)

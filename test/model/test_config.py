@@ -16,7 +16,8 @@ def test_json_round_trip(preset):
 
 def test_paper_preset_is_the_papers_network():
     cfg = ModelConfig.paper()
-    assert (cfg.backbone, cfg.min_size, cfg.max_size, cfg.fc_dim, cfg.fpn_channels) == ("resnet50", 800, 1333, 1024, 256)
+    assert (cfg.backbone, cfg.min_size, cfg.max_size, cfg.fc_dim, cfg.fpn_channels) == ("resnet50", 800, 1333,
+                                                                                        1024, 256)
     assert cfg.num_classes == 30 and cfg.box_positive_fraction == 0.25 and cfg.box_fg_iou_thresh == 0.5
 
 
@@ -70,7 +71,8 @@ def test_ablation_rows():
 def test_checkpoints_with_one_consistency_switch_still_load():
     """Before L_p and L_proj had a switch each, configs had use_consistency_loss for both."""
     for value in (True, False):
-        old = {k: v for k, v in ModelConfig.tiny().to_dict().items() if k not in ("use_perspective_loss", "use_proj_loss")}
+        old = {k: v for k, v in ModelConfig.tiny().to_dict().items()
+               if k not in ("use_perspective_loss", "use_proj_loss")}
         cfg = ModelConfig.from_dict({**old, "use_consistency_loss": value})
         assert cfg.use_perspective_loss is value and cfg.use_proj_loss is value
     assert "use_consistency_loss" not in ModelConfig.tiny().to_dict()

@@ -13,7 +13,10 @@ K = torch.tensor([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]], dtype=torch.
 def _scene(n=16, seed=0, pitch=None, roll=None):
     """Random gravity-aligned boxes in front of the camera, their points (px) and tight RoIs."""
     g = torch.Generator().manual_seed(seed)
-    u = lambda lo, hi: lo + (hi - lo) * torch.rand(n, generator=g, dtype=torch.float64)
+
+    def u(lo, hi):
+        return lo + (hi - lo) * torch.rand(n, generator=g, dtype=torch.float64)
+
     boxes = torch.stack([u(-1.5, 1.5), u(-0.5, 1.0), u(3.0, 7.0), u(0.3, 2.0), u(0.3, 2.0), u(0.3, 2.0),
                          u(-math.pi, math.pi)], -1)
     pitch = u(-0.5, 0.5) if pitch is None else torch.full((n,), pitch, dtype=torch.float64)

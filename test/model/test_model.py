@@ -92,7 +92,8 @@ def test_gradients_reach_every_branch(images):
 
 
 @pytest.mark.parametrize("name, absent_params, absent_losses", [
-    ("S1", ("roi_heads.pp_", "roi_heads.fusion.gate", "roi_heads.heatmap"), ("loss_pp", "loss_d1", "loss_d2", "loss_grav")),
+    ("S1", ("roi_heads.pp_", "roi_heads.fusion.gate", "roi_heads.heatmap"),
+     ("loss_pp", "loss_d1", "loss_d2", "loss_grav")),
     ("S2", ("roi_heads.fusion.gate",), ()),
     ("S3", (), ()),
     ("S4", (), ("loss_d1", "loss_d2", "loss_grav")),

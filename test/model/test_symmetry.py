@@ -1,5 +1,6 @@
 """Symmetry-aware targets: a GT box and its equivalent relabelling give the same 3D-side losses
-and the same symmetry-aware errors for a symmetric class, and different ones for a chair."""
+and the same symmetry-aware errors for a symmetric class, and different ones for a chair.
+"""
 import math
 
 import numpy as np

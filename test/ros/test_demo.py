@@ -111,7 +111,8 @@ def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
 
 def test_shipped_model_estimates_its_own_camera():
     """The node's default gravity_source (model) needs the camera head: the shipped model has it
-    (a camera-less model is refused: test_ros_detector.py)."""
+    (a camera-less model is refused: test_ros_detector.py).
+    """
     from perspectivenet_core.checkpoint import read_metadata
 
     assert read_metadata(default_checkpoint_path()).config["camera_head"] is True

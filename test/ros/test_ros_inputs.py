@@ -129,7 +129,7 @@ def test_overlay_only_when_wanted(graph, predictor):
     stamp = hdr.stamp.sec * 1_000_000_000 + hdr.stamp.nanosec
     overlay = wait_for(lambda: overlays.by_stamp(stamp), what="the overlay")
     assert (overlay.encoding, overlay.width, overlay.height, overlay.header.frame_id) == ("rgb8", W, H,
-                                                                                        hdr.frame_id)
+                                                                                          hdr.frame_id)
     expected = predictor.predict(rgb, K, 0.1, 0.0)
     drawn = draw_detections(rgb, expected.boxes2d, expected.points, overlay_labels(expected),
                             overlay_colors(expected))

@@ -76,7 +76,7 @@ def test_node_replay_records_the_predictors_boxes_per_frame(bag, tmp_path, predi
     # mcap + mcap-ros2-support read the same bag
     mcap_file = next(out.glob("*.mcap"))
     with mcap_file.open("rb") as stream:
-        decoded = [m for m in read_ros2_messages(stream, topics=[MARKERS_TOPIC])]
+        decoded = list(read_ros2_messages(stream, topics=[MARKERS_TOPIC]))
     assert len(decoded) == FRAMES and decoded[0].ros_msg.markers[1].ns == "boxes"
 
     # direct mode gives the same boxes without DDS
@@ -162,8 +162,8 @@ def _child_env() -> dict[str, str]:
 def test_replay_cli_with_eval(bag, tmp_path, tiny_checkpoint):
     out = tmp_path / "cli_out"
     result = subprocess.run([sys.executable, "-m", "perspectivenet_ros.replay", str(bag), "--out", str(out),
-                             "--model", str(tiny_checkpoint), "--score-threshold", "0", "--max-detections", "20", "--fast", "--eval",
-                             "--threads", "1"],
+                             "--model", str(tiny_checkpoint), "--score-threshold", "0", "--max-detections", "20",
+                             "--fast", "--eval", "--threads", "1"],
                             env=_child_env(), capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stderr
     assert "frame" in result.stderr  # the progress bar
@@ -218,4 +218,3 @@ def test_a_detector_already_on_the_camera_topics_does_not_mix_into_the_recording
     stamps = [stamp_of(m) for m in found[MARKERS_TOPIC]]
     assert len(set(stamps)) == FRAMES
     wait_for(lambda: other.core.stats.snapshot()["frames_received"] > 0, what="the user's node to see the frames")
-

@@ -8,13 +8,13 @@ from __future__ import annotations
 from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
-_EXPORTS = {"SynthConfig": ".config", "Scene": ".scene", "build_scene": ".scene", "generate": ".scene",
-            "generate_scene": ".scene"}
-__all__ = list(_EXPORTS)
-
 if TYPE_CHECKING:  # pragma: no cover
     from .config import SynthConfig
     from .scene import Scene, build_scene, generate, generate_scene
+
+_EXPORTS = {"SynthConfig": ".config", "Scene": ".scene", "build_scene": ".scene", "generate": ".scene",
+            "generate_scene": ".scene"}
+__all__ = list(_EXPORTS)
 
 
 def __getattr__(name: str) -> Any:

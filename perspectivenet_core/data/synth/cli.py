@@ -54,7 +54,8 @@ def _positive(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="perspectivenet-synth", description="Generate SynthRooms scenes with 3D ground truth.",
+    p = argparse.ArgumentParser(prog="perspectivenet-synth",
+                                description="Generate SynthRooms scenes with 3D ground truth.",
                                 epilog="Scene i uses seed S + i: use disjoint seed ranges for data splits.")
     p.add_argument("--out", type=Path, help="output folder (created; must be empty or absent)")
     p.add_argument("--num", type=_positive, help="number of scenes")
@@ -62,7 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, default=None, help="image size WxH (default: each sensor's native size)")
     p.add_argument("--format", choices=("json", "bag", "both"), default="json", help="output format (default json)")
     p.add_argument("--workers", type=_positive, default=os.cpu_count() or 1, help="processes (default: all cores)")
-    p.add_argument("--preview", type=_non_negative, default=0, help="write PNGs of the first K scenes with ground truth")
+    p.add_argument("--preview", type=_non_negative, default=0,
+                   help="write PNGs of the first K scenes with ground truth")
     p.add_argument("--stats", type=Path, metavar="DIR_OR_JSON", help="print and plot statistics of a data set instead")
     p.add_argument("--plot", type=Path, default=None, help="with --stats: PNG path (default: <data set>/stats.png)")
     return p

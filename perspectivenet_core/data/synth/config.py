@@ -50,4 +50,5 @@ class SynthConfig:
         if not 0.0 <= self.min_visibility <= 1.0:
             raise ValueError(f"SynthConfig.min_visibility must be in [0, 1]; got {self.min_visibility!r}")
         if self.camera_height[0] > self.camera_height[1] or self.camera_height[0] <= 0.1:
-            raise ValueError(f"SynthConfig.camera_height must be (lo, hi) with 0.1 < lo <= hi; got {self.camera_height!r}")
+            raise ValueError(f"SynthConfig.camera_height must be (lo, hi) with 0.1 < lo <= hi; "
+                             f"got {self.camera_height!r}")

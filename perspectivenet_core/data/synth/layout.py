@@ -136,9 +136,11 @@ class Composer:
         if cat == "desk":
             self.place_relative("chair", idx, side=-1, face=0.0, prob=0.8)
             if r.random() < 0.6:
-                m = self.place_on("monitor", idx, u=r.uniform(0.2, 0.8), w=r.uniform(0.7, 1.0), rel_yaw=r.normal(0, 0.1))
+                m = self.place_on("monitor", idx, u=r.uniform(0.2, 0.8), w=r.uniform(0.7, 1.0),
+                                  rel_yaw=r.normal(0, 0.1))
                 if m >= 0:
-                    self.place_on("keyboard", idx, u=r.uniform(0.3, 0.7), w=r.uniform(0.0, 0.35), rel_yaw=r.normal(0, 0.08))
+                    self.place_on("keyboard", idx, u=r.uniform(0.3, 0.7), w=r.uniform(0.0, 0.35),
+                                  rel_yaw=r.normal(0, 0.08))
             if r.random() < 0.3:
                 self.place_relative("cpu", idx, side=0, face=0.0, prob=1.0)
         elif cat == "table":

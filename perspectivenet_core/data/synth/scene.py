@@ -120,7 +120,8 @@ def generate(n: int, seed: int, config: SynthConfig | None = None, workers: int 
     import multiprocessing as mp
 
     with mp.get_context("fork").Pool(workers, initializer=_init_worker) as pool:
-        for rec in pool.imap(partial(generate_scene, config=config), seeds, chunksize=max(1, min(8, n // (4 * workers)))):
+        for rec in pool.imap(partial(generate_scene, config=config), seeds,
+                             chunksize=max(1, min(8, n // (4 * workers)))):
             for o in rec.objects:
                 o.object_id, next_id = next_id, next_id + 1
             yield rec

@@ -48,7 +48,8 @@ class Lights:
         sun_dir = np.array([math.cos(el) * math.sin(az), -math.sin(el), math.cos(el) * math.cos(az)], dtype=np.float32)
         rx, rz = room.to_room(rng.uniform(-1.5, 1.5), rng.uniform(1.0, 4.0))
         m = LAMP_WALL_MARGIN
-        x, z = room.from_room(float(np.clip(rx, room.x0 + m, room.x1 - m)), float(np.clip(rz, room.z0 + m, room.z1 - m)))
+        x, z = room.from_room(float(np.clip(rx, room.x0 + m, room.x1 - m)),
+                              float(np.clip(rz, room.z0 + m, room.z1 - m)))
         lamp_pos = np.array([x, room.ceiling + LAMP_BELOW_CEILING, z], dtype=np.float32)
         tint = np.array([1.0, rng.uniform(0.93, 1.0), rng.uniform(0.82, 1.0)], dtype=np.float32)
         return Lights(float(rng.uniform(0.28, 0.42)), sun_dir, float(rng.uniform(0.45, 0.75)), lamp_pos,
@@ -161,7 +162,8 @@ def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], 
     to_lamp = lights.lamp_pos[:, None] - p
     dist2 = np.einsum("ij,ij->j", to_lamp, to_lamp)
     cos_lamp = np.maximum(np.einsum("ij,ij->j", normal, to_lamp), np.float32(0.0))
-    light += np.float32(2.0 * lights.lamp) * cos_lamp / np.sqrt(dist2 + np.float32(1e-6)) / (1.0 + dist2 / np.float32(9.0))
+    light += (np.float32(2.0 * lights.lamp) * cos_lamp / np.sqrt(dist2 + np.float32(1e-6))
+              / (1.0 + dist2 / np.float32(9.0)))
     light *= _contact_shadows(ray, p, objects, room)
     rgb = albedo * (light[None] * lights.colour[:, None])
     glow = np.flatnonzero(_EMISSIVE[materials])

@@ -90,7 +90,8 @@ def photo(base, q, axis, size, phase):
 def paint(base, q, axis, size, phase):
     """A painting: smooth colour fields mixed from three sinusoids per channel."""
     u, v = _face_uv(q, axis)
-    chans = [0.5 + 0.25 * np.sin(u * (3 + k) + phase * (1 + k)) + 0.2 * np.sin(v * (4 + 2 * k) - phase) for k in range(3)]
+    chans = [0.5 + 0.25 * np.sin(u * (3 + k) + phase * (1 + k)) + 0.2 * np.sin(v * (4 + 2 * k) - phase)
+             for k in range(3)]
     return np.clip(np.stack(chans), 0.05, 1.0).astype(np.float32)
 
 
