@@ -26,6 +26,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
@@ -190,6 +192,52 @@ def _heatmap_figure(cache: Path, out: Path) -> None:
     cv2.imwrite(str(out), cv2.cvtColor(np.concatenate(tiles, 1), cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
 
 
+def matched_points(records: list, preds: dict, min_iou: float = 0.5) -> dict[tuple[int, int], np.ndarray]:
+    """Per non-ignored GT object ``(image_id, object index)``: the points of the detection matched to it.
+
+    Same class, 2D IoU >= ``min_iou``, greedy by score, as the evaluation pairs them.
+    """
+    import torch
+    from torchvision.ops import box_iou
+
+    out = {}
+    for rec in records:
+        pred = preds.get(rec.image_id)
+        gts = [(k, o) for k, o in enumerate(rec.objects) if not o.ignore]
+        if pred is None or not len(pred) or not gts:
+            continue
+        iou = box_iou(torch.as_tensor(pred.boxes2d, dtype=torch.float64),
+                      torch.as_tensor(np.array([o.box2d for _, o in gts]), dtype=torch.float64)).numpy()
+        taken: set[int] = set()
+        for d in np.argsort(-pred.scores, kind="stable"):
+            same = [j for j, (_, o) in enumerate(gts) if o.category == pred.class_names[d] and j not in taken]
+            if not same:
+                continue
+            j = max(same, key=lambda j: iou[d, j])
+            if iou[d, j] >= min_iou:
+                taken.add(j)
+                out[(rec.image_id, gts[j][0])] = pred.points[d]
+    return out
+
+
+def pp_on_shared_objects(cache: Path, rows: tuple[str, str] = ("full", "heatmap")) -> dict:
+    """§4.4's comparison: the perspective-point error of two rows on the GT objects both detect."""
+    from perspectivenet_core.data.omni3d_json import read_dataset
+    from perspectivenet_core.evaluation.predictions import read_predictions
+
+    test = cache / "synthrooms" / "test" / "synthrooms.json"
+    records = read_dataset(test)
+    gt = {(rec.image_id, k): o.points for rec in records for k, o in enumerate(rec.objects)}
+    matched = [matched_points(records, read_predictions(cache / "ablations" / row / "eval_test" / "predictions.json",
+                                                        records)) for row in rows]
+    shared = sorted(set(matched[0]) & set(matched[1]))
+    result = {"objects": len(shared)}
+    for row, m in zip(rows, matched):
+        errors = [np.linalg.norm(m[key] - gt[key], axis=-1).mean() for key in shared]
+        result[row] = float(np.nanmean(errors)) if errors else None
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--cache", type=Path, default=None,
@@ -246,12 +294,19 @@ def main(argv: list[str] | None = None) -> int:
         if (cache / "ablations" / name / "eval_test" / "report.json").is_file():
             seeds[row].append(_figures(cache, name)["mAP"])
     args.out.mkdir(parents=True, exist_ok=True)
-    summary = {"iters": args.iters, "init": str(args.init), "rows": first, "seeds": seeds,
-               "seed_pair": pair, "paper_mAP": PAPER_MAP, "paper_pp_px": PAPER_PP_PX}
+    shared = pp_on_shared_objects(cache) if {"full", "heatmap"} <= set(first) else None
+    ran_from = json.loads((cache / "ablations" / "full" / "config.json").read_text())["init_from"]
+    summary = {"iters": args.iters, "init": ran_from, "rows": first, "seeds": seeds,
+               "seed_pair": pair, "paper_mAP": PAPER_MAP, "paper_pp_px": PAPER_PP_PX,
+               "pp_px_shared_objects": shared}
     (args.out / "ablations.json").write_text(json.dumps(summary, indent=1) + "\n")
     text = (f"Ablations: each row {args.iters} iterations of the default stage (config/train_default.yaml) from "
             f"the same weights, only its part changed; SynthRooms test split (200 scenes, ground-truth gravity); "
             f"seeds {SEEDS} for {' and '.join(pair)} (tools/ablations.py).\n\n" + _table(first, seeds))
+    if shared is not None and shared["objects"]:
+        text += (f"\nPerspective points on the same {shared['objects']} GT objects (detected by both, same class, "
+                 f"2D IoU >= 0.5): templates (full) {shared['full']:.1f} px, heatmaps {shared['heatmap']:.1f} px "
+                 f"(paper: {PAPER_PP_PX['full']} vs {PAPER_PP_PX['heatmap']} px).\n")
     (args.out / "ablations.md").write_text(text)
     _plot(first, seeds, args.out / "ablations.png")
     if {"full", "heatmap"} <= set(first):

@@ -55,6 +55,8 @@ def test_make_ablations_at_toy_scale(synth_json, tmp_path, capsys):
     assert all(len(summary["seeds"][r]) == 2 for r in summary["seed_pair"])
     table = (out / "ablations.md").read_text()
     assert "| S1 |" in table and "35.23" in table and "| heatmap |" in table  # the paper's S1 beside ours
+    shared = summary["pp_px_shared_objects"]  # §4.4: both branches on the GT objects both detect
+    assert shared["objects"] >= 0 and set(shared) == {"objects", "full", "heatmap"}
     for name in ("ablations.png", "heatmap_vs_template.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     s1 = json.loads((cache / "ablations" / "S1" / "config.json").read_text())
@@ -71,3 +73,27 @@ def test_missing_data_or_init_is_one_error_line(tmp_path, capsys):
     with pytest.raises(SystemExit):
         ablations.main(["--cache", str(tmp_path), "--rows", "S9"])
     assert "unknown ['S9']" in capsys.readouterr().err
+
+
+def test_matched_points_pairs_by_class_iou_and_score():
+    import numpy as np
+
+    from perspectivenet_core.data.records import ImageRecord, ObjectRecord
+    from perspectivenet_core.evaluation.predictions import ImagePredictions
+
+    def obj(category, box, ignore=False):
+        return ObjectRecord(category=category, box2d=np.array(box, float), box3d=np.zeros(7),
+                            points=np.zeros((9, 2)), ignore=ignore)
+
+    rec = ImageRecord(image_id=7, width=100, height=100, K=np.eye(3), pitch=0.0, roll=0.0,
+                      objects=[obj("chair", [0, 0, 10, 10]), obj("table", [50, 50, 90, 90]),
+                               obj("chair", [20, 20, 30, 30], ignore=True)])
+    points = np.arange(4 * 18, dtype=float).reshape(4, 9, 2)
+    pred = ImagePredictions(7, ["chair", "chair", "bed", "chair"], np.array([0.9, 0.95, 0.99, 0.8]),
+                            np.array([[0, 0, 10, 10], [1, 1, 10, 10], [50, 50, 90, 90], [20, 20, 30, 30]], float),
+                            np.zeros((4, 7)), points, np.zeros(4))
+    matched = ablations.matched_points([rec], {7: pred})
+    # The higher-scoring chair takes the chair; the bed is the wrong class for the table; the ignored
+    # chair is not a target.
+    assert list(matched) == [(7, 0)]
+    np.testing.assert_array_equal(matched[(7, 0)], points[1])
