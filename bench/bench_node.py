@@ -44,7 +44,7 @@ from perspectivenet_core.data.bag import write_bag  # noqa: E402
 from perspectivenet_core.data.synth import SynthConfig, generate  # noqa: E402
 from perspectivenet_core.predictor import Predictor  # noqa: E402
 from perspectivenet_ros.conversions import rgb_to_image  # noqa: E402
-from perspectivenet_ros.replay import build_parser, replay  # noqa: E402
+from perspectivenet_ros.replay import ReplayOptions, replay  # noqa: E402
 
 WIDTH, HEIGHT = 640, 480
 WARMUP = 3
@@ -123,9 +123,8 @@ def replay_throughput(predictor, bag: Path, folder: Path) -> dict:
     result = {}
     for through in ("direct", "node"):
         out = folder / f"out_{through}"
-        args = build_parser().parse_args([str(bag), "--out", str(out), "--through", through, "--fast",
-                                          "--score-threshold", "0", "--max-detections", "20"])
-        summary = replay(bag, out, args, predictor=predictor)
+        options = ReplayOptions(through=through, fast=True, score_threshold=0.0, max_detections=20)
+        summary = replay(bag, out, options, predictor=predictor)
         result[through] = {"fps": summary["fps"], "frames": summary["frames_answered"],
                            "seconds": summary["seconds"]}
     result["node_over_direct"] = round(result["node"]["fps"] / result["direct"]["fps"], 3)

@@ -70,13 +70,45 @@ def inspect_bag(path: Path) -> BagTopics:
                      imu=imu[0] if imu else None, images=image[2] or None)
 
 
-def detector_params(args: argparse.Namespace, topics: BagTopics) -> DetectorParams:
+@dataclass(frozen=True, kw_only=True)
+class ReplayOptions:
+    """How a replay runs: the options of ``perspectivenet-replay`` (its CLI builds one of these)."""
+
+    through: str = "node"  # "node": the ROS node over DDS; "direct": the Predictor without DDS
+    rate: float | None = None  # force R x the bag's timing without waiting for the node (None: lockstep)
+    fast: bool = False  # no pacing: as fast as the node answers
+    model: str | None = None  # checkpoint; None: the shipped model
+    device: str = "cpu"
+    score_threshold: float = 0.5
+    max_detections: int = 100
+    gravity: str = "auto"  # auto | model | imu | fixed ("auto": the bag's Imu if it has one, else the camera head)
+    pitch_deg: float = 0.0  # gravity "fixed"
+    roll_deg: float = 0.0
+    overlay: bool = True  # record /perspectivenet/overlay
+    frame_timeout_s: float = 30.0  # node mode: wait at most this long for one frame's output
+
+    def __post_init__(self) -> None:
+        if self.through not in ("node", "direct"):
+            raise ValueError(f"ReplayOptions.through must be 'node' or 'direct'; got {self.through!r}")
+        if self.rate is not None and not self.rate > 0:
+            raise ValueError(f"--rate must be > 0; got {self.rate}")
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> ReplayOptions:
+        """The options of parsed ``perspectivenet-replay`` arguments (:func:`build_parser`)."""
+        return cls(through=args.through, rate=args.rate, fast=args.fast, model=args.model, device=args.device,
+                   score_threshold=args.score_threshold, max_detections=args.max_detections,
+                   gravity=args.gravity, pitch_deg=args.pitch_deg, roll_deg=args.roll_deg,
+                   overlay=not args.no_overlay, frame_timeout_s=args.frame_timeout)
+
+
+def detector_params(options: ReplayOptions, topics: BagTopics) -> DetectorParams:
     """The detector's parameters for this replay (ParameterError naming a bad option)."""
-    gravity = args.gravity if args.gravity != "auto" else ("imu" if topics.imu else "model")
-    params = DetectorParams(model_path=args.model or "", device=args.device, score_threshold=args.score_threshold,
-                            max_detections=args.max_detections, gravity_source=gravity,
-                            pitch_deg=args.pitch_deg, roll_deg=args.roll_deg,
-                            overlay="off" if args.no_overlay else "on", input_reliability="reliable",
+    gravity = options.gravity if options.gravity != "auto" else ("imu" if topics.imu else "model")
+    params = DetectorParams(model_path=options.model or "", device=options.device,
+                            score_threshold=options.score_threshold, max_detections=options.max_detections,
+                            gravity_source=gravity, pitch_deg=options.pitch_deg, roll_deg=options.roll_deg,
+                            overlay="on" if options.overlay else "off", input_reliability="reliable",
                             compressed=topics.compressed, warn_throttle_s=1.0)
     for name in ("device", "score_threshold", "max_detections", "gravity_source", "pitch_deg", "roll_deg"):
         reason = check(name, getattr(params, name))
@@ -114,24 +146,34 @@ class Progress:
                 "seconds": round(time.perf_counter() - self.start, 3), "fps": round(self.fps, 3)}
 
 
-def replay(path: Path, out: Path, args: argparse.Namespace, predictor=None) -> dict:
-    """Run the replay; returns the summary. KeyboardInterrupt propagates after the bag is closed."""
+def replay(path: Path, out: Path, options: ReplayOptions = ReplayOptions(), predictor=None) -> dict:
+    """Replay bag ``path`` into the new bag ``out``; returns the summary.
+
+    Args:
+        path: input bag (rosbag2 folder or .mcap file).
+        out: output bag folder (created).
+        options: how to run (the CLI's options).
+        predictor: an already loaded Predictor (default: loaded from ``options``).
+
+    Raises:
+        BagError, ParameterError: bad input or option. KeyboardInterrupt propagates after the bag is closed.
+    """
     topics = inspect_bag(path)
-    params = detector_params(args, topics)
+    params = detector_params(options, topics)
     if predictor is None:
         from .model import apply_settings, load_predictor
 
         predictor = load_predictor(params)
         apply_settings(predictor, params)
     inputs = {topics.image, topics.camera_info} | ({topics.imu} if topics.imu else set())
-    summary: dict = {"input": str(path), "output": str(out), "through": args.through}
+    summary: dict = {"input": str(path), "output": str(out), "through": options.through}
     with BagRecorder(out) as recorder:
-        runner_cls = NodeRunner if args.through == "node" else DirectRunner
-        progress = Progress(topics.images, f"replay ({args.through})")
+        runner_cls = NodeRunner if options.through == "node" else DirectRunner
+        progress = Progress(topics.images, f"replay ({options.through})")
         try:
-            with runner_cls(predictor, params, topics, recorder, lockstep=args.rate is None,
-                            frame_timeout_s=args.frame_timeout) as runner:
-                pace = None if args.fast else (args.rate or 1.0)
+            with runner_cls(predictor, params, topics, recorder, lockstep=options.rate is None,
+                            frame_timeout_s=options.frame_timeout_s) as runner:
+                pace = None if options.fast else (options.rate or 1.0)
                 first_bag = first_wall = None
                 for topic, msgtype, time_ns, raw in iter_messages(path, deserialize=False):
                     recorder.write_raw(topic, msgtype, time_ns, raw)
@@ -185,8 +227,10 @@ def _raise_interrupt(signum, frame) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.rate is not None and not args.rate > 0:
-        print(f"perspectivenet-replay: error: --rate must be > 0; got {args.rate}", file=sys.stderr)
+    try:
+        options = ReplayOptions.from_args(args)
+    except ValueError as error:
+        print(f"perspectivenet-replay: error: {error}", file=sys.stderr)
         return EXIT_ERROR
     path = args.input
     out = args.out or path.with_name(path.stem + "_perspectivenet")
@@ -196,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(max(1, args.threads))
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
-        summary = replay(path, out, args)
+        summary = replay(path, out, options)
     except KeyboardInterrupt:
         print(f"perspectivenet-replay: interrupted; {out} holds the frames processed so far", file=sys.stderr)
         return EXIT_INTERRUPTED

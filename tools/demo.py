@@ -102,12 +102,10 @@ def extract_overlays(bag: Path, out_dir: Path, count: int) -> list[Path]:
 
 def _replay(bag: Path, out_bag: Path, *, through: str, model: str | None, score_threshold: float,
             gravity: str = "auto", pitch_deg: float = 0.0, threads: int | None = None) -> dict:
-    """perspectivenet-replay BAG --out OUT_BAG --through T --fast (the tool's own functions, in process)."""
-    argv = [str(bag), "--out", str(out_bag), "--through", through, "--fast", "--gravity", gravity,
-            "--pitch-deg", str(pitch_deg), "--score-threshold", str(score_threshold)]
-    argv += ["--model", model] if model else []
-    args = replay_tool.build_parser().parse_args(argv)
-    return replay_tool.replay(bag, out_bag, args)
+    """perspectivenet-replay BAG --out OUT_BAG --through T --fast, as a function call."""
+    options = replay_tool.ReplayOptions(through=through, fast=True, gravity=gravity, pitch_deg=pitch_deg,
+                                        score_threshold=score_threshold, model=model)
+    return replay_tool.replay(bag, out_bag, options)
 
 
 def _clean(out: Path) -> None:

@@ -18,7 +18,9 @@ from perspectivenet_core.data.synth import SynthConfig, generate
 from perspectivenet_ros.conversions import image_to_rgb
 from perspectivenet_ros.markers import boxes_from_markers
 from perspectivenet_ros.recorder import evaluate_bag
-from perspectivenet_ros.replay import EXIT_ERROR, EXIT_INTERRUPTED, MARKERS_TOPIC, build_parser, main, replay
+from perspectivenet_ros.replay import (
+    EXIT_ERROR, EXIT_INTERRUPTED, MARKERS_TOPIC, ReplayOptions, build_parser, main, replay,
+)
 from ros_harness import stamp_of, wait_for
 
 OVERLAY_TOPIC = "/perspectivenet/overlay"
@@ -38,7 +40,7 @@ def bag(tmp_path_factory) -> Path:
 def run_replay(bag_path: Path, out: Path, predictor, *options: str) -> dict:
     args = build_parser().parse_args([str(bag_path), "--out", str(out), "--score-threshold", "0",
                                       "--max-detections", "20", *options])
-    return replay(bag_path, out, args, predictor=predictor)
+    return replay(bag_path, out, ReplayOptions.from_args(args), predictor=predictor)
 
 
 def outputs(path: Path) -> dict[str, list]:
@@ -218,3 +220,18 @@ def test_a_detector_already_on_the_camera_topics_does_not_mix_into_the_recording
     stamps = [stamp_of(m) for m in found[MARKERS_TOPIC]]
     assert len(set(stamps)) == FRAMES
     wait_for(lambda: other.core.stats.snapshot()["frames_received"] > 0, what="the user's node to see the frames")
+
+
+def test_replay_options_are_the_clis_and_refuse_bad_values():
+    """replay() takes ReplayOptions (an API with real parameters); the CLI is a thin layer building one."""
+    args = build_parser().parse_args(["in.mcap", "--through", "direct", "--rate", "2", "--no-overlay",
+                                      "--pitch-deg", "12", "--frame-timeout", "5"])
+    options = ReplayOptions.from_args(args)
+    assert options == ReplayOptions(through="direct", rate=2.0, overlay=False, pitch_deg=12.0, frame_timeout_s=5.0)
+    assert ReplayOptions.from_args(build_parser().parse_args(["in.mcap"])) == ReplayOptions()  # same defaults
+    with pytest.raises(ValueError, match="--rate must be > 0"):
+        ReplayOptions(rate=0.0)
+    with pytest.raises(ValueError, match="through"):
+        ReplayOptions(through="dds")
+    with pytest.raises(TypeError):
+        ReplayOptions("node")  # keyword-only
