@@ -35,7 +35,7 @@ from .ap import coco_ap, pr_curve, voc_ap
 from .errors import camera_errors, summarize_matches
 from .iou import iou2d_paired, iou3d_paired
 from .matching import MatchRow, RowSet, match_image
-from .predictions import as_image_predictions
+from .predictions import ImagePredictions, as_image_predictions
 
 #: Omni3D's depth ranges (metres), cubercnn/evaluation/omni3d_evaluation.py (Omni3DParams).
 OMNI3D_DEPTH_RANGES: dict[str, tuple[float, float]] = {
@@ -114,8 +114,20 @@ def _gt_arrays(rec: ImageRecord, cfg: EvalConfig) -> dict[str, Any]:
     }
 
 
-def _same_class_ious(gt_records: Sequence[ImageRecord], preds: dict, cfg: EvalConfig) -> list[tuple]:
-    """Per image (rec, gt arrays, predictions, gt classes, predicted classes, {"3d", "2d": IoU (D, G)}).
+@dataclass(frozen=True)
+class _ImageIoUs:
+    """One image staged for matching: its ground truth, predictions, classes and same-class IoUs."""
+
+    rec: ImageRecord
+    gt: dict[str, Any]  # _gt_arrays
+    pred: ImagePredictions
+    gt_classes: np.ndarray  # (G,) object: merged class names
+    pred_classes: np.ndarray  # (D,) object
+    ious: dict[str, np.ndarray]  # "3d", "2d": (D, G), -1 for pairs of different classes
+
+
+def _same_class_ious(gt_records: Sequence[ImageRecord], preds: dict, cfg: EvalConfig) -> list[_ImageIoUs]:
+    """Per image, the :class:`_ImageIoUs` of its same-class (prediction, GT) pairs.
 
     IoUs are computed for same-class pairs only, all images in one vectorised call;
     other entries are −1 (never a match).
@@ -139,14 +151,15 @@ def _same_class_ious(gt_records: Sequence[ImageRecord], preds: dict, cfg: EvalCo
             ious[kind] = np.full((len(pr_cls), len(gt_cls)), -1.0)
             ious[kind][di, gi] = v[offset:offset + len(di)]
         offset += len(di)
-        out.append((rec, gt, pr, gt_cls, pr_cls, ious))
+        out.append(_ImageIoUs(rec=rec, gt=gt, pred=pr, gt_classes=gt_cls, pred_classes=pr_cls, ious=ious))
     return out
 
 
 class _Accumulator:
     """All detections (class, score, tp and ignored per row) and all ground truth (class, ignored per row)."""
 
-    def __init__(self, det_class, scores, tp, ignored, gt_class, gt_ignored):
+    def __init__(self, *, det_class: np.ndarray, scores: np.ndarray, tp: np.ndarray, ignored: np.ndarray,
+                 gt_class: np.ndarray, gt_ignored: np.ndarray) -> None:
         self.det_class, self.scores, self.tp, self.ignored = det_class, scores, tp, ignored
         self.n_gt = {c: (~gt_ignored[:, gt_class == c]).sum(1) for c in sorted(set(gt_class) | set(det_class))}
         self._cache: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -190,9 +203,10 @@ def evaluate(gt_records: Sequence[ImageRecord], predictions: Any, config: EvalCo
     pairs = {"2d": [], "3d": []}
     main_rows = {"3d": index[f"ap3d@{cfg.iou_threshold:g}"][0], "2d": index[f"ap2d@{cfg.iou2d_threshold:g}"][0]}
     det_parts, gt_parts, cam = [], [], []
-    for rec, gt, pr, gt_cls, pr_cls, ious in images:
+    for image in images:
+        rec, gt, pr, gt_cls, pr_cls = image.rec, image.gt, image.pred, image.gt_classes, image.pred_classes
         codes = {c: i for i, c in enumerate(sorted(set(gt_cls) | set(pr_cls)))}
-        m = match_image(rows, ious, pr.scores, pr.depth, gt["ignore"], gt["depth"],
+        m = match_image(rows, image.ious, pr.scores, pr.depth, gt["ignore"], gt["depth"],
                         np.array([codes[c] for c in pr_cls], dtype=np.int64),
                         np.array([codes[c] for c in gt_cls], dtype=np.int64))
         det_parts.append((pr_cls, pr.scores, m.tp, m.ignored))
@@ -209,11 +223,11 @@ def evaluate(gt_records: Sequence[ImageRecord], predictions: Any, config: EvalCo
     R = len(rows)
     det_class = np.concatenate([p[0] for p in det_parts]) if det_parts else np.zeros(0, dtype=object)
     acc = _Accumulator(
-        det_class.astype(object), np.concatenate([np.zeros(0)] + [p[1] for p in det_parts]),
-        np.concatenate([np.zeros((R, 0), bool)] + [p[2] for p in det_parts], axis=1),
-        np.concatenate([np.zeros((R, 0), bool)] + [p[3] for p in det_parts], axis=1),
-        np.concatenate([np.zeros(0, dtype=object)] + [p[0] for p in gt_parts]).astype(object),
-        np.concatenate([np.zeros((R, 0), bool)] + [p[1] for p in gt_parts], axis=1))
+        det_class=det_class.astype(object), scores=np.concatenate([np.zeros(0)] + [p[1] for p in det_parts]),
+        tp=np.concatenate([np.zeros((R, 0), bool)] + [p[2] for p in det_parts], axis=1),
+        ignored=np.concatenate([np.zeros((R, 0), bool)] + [p[3] for p in det_parts], axis=1),
+        gt_class=np.concatenate([np.zeros(0, dtype=object)] + [p[0] for p in gt_parts]).astype(object),
+        gt_ignored=np.concatenate([np.zeros((R, 0), bool)] + [p[1] for p in gt_parts], axis=1))
     reasons = [int(sum(p[2][k].sum() for p in gt_parts)) for k in range(3)]
     pred_counts = {c: int((det_class == c).sum()) for c in sorted(set(det_class))}
     return _report(cfg, rows, index, acc, pairs, cam, {

@@ -219,10 +219,12 @@ def build_model(cfg: ModelConfig, class_mean_sizes: Tensor | None = None, *,
     backbone, anchors, names = build_backbone(cfg, load_weights=load_backbone_weights)
     ch, S, D, C = cfg.fpn_channels, cfg.roi_size, cfg.fc_dim, cfg.num_classes
     rpn = IgnoreAwareRPN(
-        anchors, RPNHead(ch, anchors.num_anchors_per_location()[0]), cfg.rpn_fg_iou_thresh, cfg.rpn_bg_iou_thresh,
-        cfg.rpn_batch_size_per_image, cfg.rpn_positive_fraction,
-        dict(training=cfg.rpn_pre_nms_top_n_train, testing=cfg.rpn_pre_nms_top_n_test),
-        dict(training=cfg.rpn_post_nms_top_n_train, testing=cfg.rpn_post_nms_top_n_test), cfg.rpn_nms_thresh,
+        anchor_generator=anchors, head=RPNHead(ch, anchors.num_anchors_per_location()[0]),
+        fg_iou_thresh=cfg.rpn_fg_iou_thresh, bg_iou_thresh=cfg.rpn_bg_iou_thresh,
+        batch_size_per_image=cfg.rpn_batch_size_per_image, positive_fraction=cfg.rpn_positive_fraction,
+        pre_nms_top_n=dict(training=cfg.rpn_pre_nms_top_n_train, testing=cfg.rpn_pre_nms_top_n_test),
+        post_nms_top_n=dict(training=cfg.rpn_post_nms_top_n_train, testing=cfg.rpn_post_nms_top_n_test),
+        nms_thresh=cfg.rpn_nms_thresh,
     )
     pool = MultiScaleRoIAlign(names, S, cfg.sampling_ratio)
     template = cfg.pp_branch == "template"
