@@ -101,7 +101,9 @@ def _evaluate(cache: Path, name: str, device: str) -> None:
 
 def _figures(cache: Path, name: str) -> dict:
     report = json.loads((cache / "ablations" / name / "eval_test" / "report.json").read_text())
-    e = report["errors"]["match_2d@0.5"]
+    from perspectivenet_core.evaluation import main_errors
+
+    e = main_errors(report)
 
     def pct(x: float | None) -> float | None:
         return None if x is None else 100 * x

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from perspectivenet_core.data.bag import BagError, iter_messages
+from perspectivenet_core.evaluation import main_errors
 from perspectivenet_core.predictor import default_checkpoint_path
 
 from perspectivenet_ros import replay as replay_tool
@@ -124,7 +125,7 @@ def summarize(replayed: dict, report: dict | None) -> dict:
            "replay_fps": replayed.get("fps"), "node_inference_ms": replayed.get("node_inference_ms"),
            "node_processing_ms": replayed.get("node_processing_ms")}
     if report is not None:
-        match = report["errors"][next(k for k in report["errors"] if k.startswith("match_2d"))]
+        match = main_errors(report)
         out.update({"metric": report["main"]["metric"], "mAP": report["main"]["mAP"],
                     "mAP_all": report["main"]["mAP_all"],
                     "per_class_AP": report[report["main"]["metric"]]["per_class"],

@@ -58,7 +58,9 @@ def _evaluate(cache: Path, name: str) -> None:
 def _row(cache: Path, name: str, what: str) -> dict:
     run = cache / "short" / name
     report = json.loads((run / "eval_val" / "report.json").read_text())
-    e = report["errors"]["match_2d@0.5"]
+    from perspectivenet_core.evaluation import main_errors
+
+    e = main_errors(report)
     log = [json.loads(line) for line in (run / "log.jsonl").read_text().splitlines() if line.strip()]
     train = [r for r in log if "loss" in r]
     tail = train[-50:]

@@ -6,7 +6,7 @@ perspective-point and 3D attribute errors, results JSON, reports and the ``persp
 
 No ROS imports; matplotlib is imported only when plots are written.
 """
-from .evaluator import EvalConfig, evaluate
+from .evaluator import EvalConfig, errors_key, evaluate, main_errors
 from .iou import iou2d, iou2d_paired, iou3d, iou3d_paired
 from .predictions import (
     ImagePredictions, PredictionFormatError, parse_results, read_predictions, write_predictions,
@@ -14,6 +14,7 @@ from .predictions import (
 from .report import write_report
 
 __all__ = [
-    "EvalConfig", "ImagePredictions", "PredictionFormatError", "evaluate", "iou2d", "iou2d_paired", "iou3d",
-    "iou3d_paired", "parse_results", "read_predictions", "write_predictions", "write_report",
+    "EvalConfig", "ImagePredictions", "PredictionFormatError", "errors_key", "evaluate", "main_errors",
+    "iou2d", "iou2d_paired", "iou3d", "iou3d_paired", "parse_results", "read_predictions", "write_predictions",
+    "write_report",
 ]

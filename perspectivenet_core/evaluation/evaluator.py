@@ -126,6 +126,18 @@ class _ImageIoUs:
     ious: dict[str, np.ndarray]  # "3d", "2d": (D, G), -1 for pairs of different classes
 
 
+def errors_key(kind: str, threshold: float) -> str:
+    """The report's ``errors`` key of the pairs matched in ``kind`` ("2d" or "3d") at IoU ``threshold``."""
+    if kind not in ("2d", "3d"):
+        raise ValueError(f"errors_key: kind must be '2d' or '3d'; got {kind!r}")
+    return f"match_{kind}@{threshold:g}"
+
+
+def main_errors(report: dict) -> dict:
+    """The errors of a report's main pairs: the detections matched in 2D at its ``iou2d_threshold``."""
+    return report["errors"][errors_key("2d", report["config"]["iou2d_threshold"])]
+
+
 def _same_class_ious(gt_records: Sequence[ImageRecord], preds: dict, cfg: EvalConfig) -> list[_ImageIoUs]:
     """Per image, the :class:`_ImageIoUs` of its same-class (prediction, GT) pairs.
 
@@ -265,8 +277,8 @@ def _report(cfg: EvalConfig, rows: RowSet, index: dict[str, list[int]], acc: _Ac
         }
     report["main"] = {"metric": main_key, "mAP": report[main_key]["main_mAP"], "mAP_all": report[main_key]["mAP"]}
     report["omni3d"] = _omni3d(cfg, index, acc, classes)
-    report["errors"] = {f"match_2d@{cfg.iou2d_threshold:g}": _pairs_summary(pairs["2d"]),
-                        f"match_3d@{cfg.iou_threshold:g}": _pairs_summary(pairs["3d"])}
+    report["errors"] = {errors_key("2d", cfg.iou2d_threshold): _pairs_summary(pairs["2d"]),
+                        errors_key("3d", cfg.iou_threshold): _pairs_summary(pairs["3d"])}
     report["camera"] = camera_errors(*(np.array(c, dtype=np.float64).reshape(-1) for c in zip(*cam))) if cam \
         else {"n_images": 0, "pitch_deg": None, "roll_deg": None}
     report["curves"] = {}

@@ -92,3 +92,13 @@ def test_ground_truth_with_nan_is_rejected():
     obj.box3d[3] = np.nan
     with pytest.raises(ValueError, match=r"ground truth image 4: object 0 \(chair\): field 'box3d'"):
         evaluate([make_image(4, [obj])], {})
+
+
+def test_report_error_keys_come_from_one_place():
+    from perspectivenet_core.evaluation import errors_key, main_errors
+
+    assert errors_key("2d", 0.5) == "match_2d@0.5" and errors_key("3d", 0.15) == "match_3d@0.15"
+    with pytest.raises(ValueError, match="kind"):
+        errors_key("4d", 0.5)
+    report = {"config": {"iou2d_threshold": 0.7}, "errors": {"match_2d@0.7": {"n_pairs": 3}, "match_2d@0.5": {}}}
+    assert main_errors(report) == {"n_pairs": 3}  # the report's own threshold, not a hard-coded 0.5
