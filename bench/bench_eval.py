@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -20,11 +19,10 @@ import numpy as np
 import shapely
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "evaluation"))
-from eval_builders import dets_from_gt, random_scene  # noqa: E402
+from perspectivenet_core.evaluation.testing import dets_from_gt, random_scene
 
-from perspectivenet_core.evaluation import evaluate, iou3d, read_predictions, write_predictions  # noqa: E402
-from perspectivenet_core.geometry import BOTTOM_FACE, box_corners  # noqa: E402
+from perspectivenet_core.evaluation import evaluate, iou3d, read_predictions, write_predictions
+from perspectivenet_core.geometry import BOTTOM_FACE, box_corners
 
 
 def random_boxes(rng, n, spread):

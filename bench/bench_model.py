@@ -27,22 +27,19 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from torchvision.models.detection import FasterRCNN
+from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
+from torchvision.models.detection.roi_heads import RoIHeads
+from torchvision.ops import MultiScaleRoIAlign
 
-from torchvision.models.detection import FasterRCNN  # noqa: E402
-from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead  # noqa: E402
-from torchvision.models.detection.roi_heads import RoIHeads  # noqa: E402
-from torchvision.ops import MultiScaleRoIAlign  # noqa: E402
-
-from perspectivenet_core.geometry import perspective_points, scale_intrinsics  # noqa: E402
-from perspectivenet_core.model import ModelConfig, build_model  # noqa: E402
-from perspectivenet_core.model.backbone import build_backbone  # noqa: E402
+from perspectivenet_core.geometry import perspective_points, scale_intrinsics
+from perspectivenet_core.model import ModelConfig, build_model
+from perspectivenet_core.model.backbone import build_backbone
 
 WIDTH, HEIGHT = 640, 480
 K = torch.tensor([[520.0, 0.0, 319.5], [0.0, 520.0, 239.5], [0.0, 0.0, 1.0]])

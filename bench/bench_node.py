@@ -26,7 +26,6 @@ import argparse
 import json
 import math
 import os
-import sys
 import tempfile
 import struct
 import threading
@@ -36,15 +35,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "ros"))
-from ros_harness import RELIABLE, Camera, RosGraph, camera_info, header, wait_for  # noqa: E402
-from visualization_msgs.msg import MarkerArray  # noqa: E402
+from perspectivenet_ros.testing import RELIABLE, Camera, RosGraph, camera_info, header, wait_for
+from visualization_msgs.msg import MarkerArray
 
-from perspectivenet_core.data.bag import write_bag  # noqa: E402
-from perspectivenet_core.data.synth import SynthConfig, generate  # noqa: E402
-from perspectivenet_core.predictor import Predictor  # noqa: E402
-from perspectivenet_ros.conversions import rgb_to_image  # noqa: E402
-from perspectivenet_ros.replay import ReplayOptions, replay  # noqa: E402
+from perspectivenet_core.data.bag import write_bag
+from perspectivenet_core.data.synth import SynthConfig, generate
+from perspectivenet_core.predictor import Predictor
+from perspectivenet_ros.conversions import rgb_to_image
+from perspectivenet_ros.replay import ReplayOptions, replay
 
 WIDTH, HEIGHT = 640, 480
 WARMUP = 3

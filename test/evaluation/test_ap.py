@@ -1,7 +1,7 @@
 """Average precision and matching: hand-computed cases, duplicates, ties, ignore rules, classes."""
 import numpy as np
 import pytest
-from eval_builders import box_at, dets, dets_from_gt, make_image, make_object, random_scene
+from perspectivenet_core.evaluation.testing import box_at, dets, dets_from_gt, make_image, make_object, random_scene
 
 from perspectivenet_core.evaluation.ap import coco_ap, pr_curve, voc_ap
 from perspectivenet_core.evaluation.evaluator import EvalConfig, evaluate

@@ -3,7 +3,7 @@ import json
 
 import numpy as np
 import pytest
-from eval_builders import dets_from_gt, random_scene
+from perspectivenet_core.evaluation.testing import dets_from_gt, random_scene
 
 from perspectivenet_core.data.omni3d_json import read_dataset, write_dataset
 from perspectivenet_core.evaluation.cli import main

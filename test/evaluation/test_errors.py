@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from eval_builders import PITCH, ROLL, Dets, box_at, dets, make_image, make_object
+from perspectivenet_core.evaluation.testing import PITCH, ROLL, Dets, box_at, dets, make_image, make_object
 
 from perspectivenet_core.evaluation.errors import angle_error_deg, box_errors, perspective_point_errors
 from perspectivenet_core.evaluation.evaluator import evaluate

@@ -3,7 +3,7 @@ import json
 
 import numpy as np
 import pytest
-from eval_builders import box_at, dets, dets_from_gt, make_image, make_object, random_scene
+from perspectivenet_core.evaluation.testing import box_at, dets, dets_from_gt, make_image, make_object, random_scene
 
 from perspectivenet_core.evaluation.evaluator import evaluate
 from perspectivenet_core.evaluation.predictions import (

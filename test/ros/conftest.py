@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from ros_harness import RosGraph
+from perspectivenet_ros.testing import RosGraph
 
 #: The SUN RGB-D samples: the shared folder beside the repository (../shared, here and in CI).
 REPO = Path(__file__).resolve().parents[2]

@@ -133,7 +133,7 @@ def test_detector_with_no_parameters_publishes_boxes_for_the_sample_bag(graph):
     from perspectivenet_ros.conversions import rgb_to_image
     from perspectivenet_ros.detector_node import DetectorNode
     from perspectivenet_ros.markers import boxes_from_markers
-    from ros_harness import Camera, camera_info, header, stamp_of, wait_for
+    from perspectivenet_ros.testing import Camera, camera_info, header, stamp_of, wait_for
 
     node = graph.add(DetectorNode(context=graph.context))  # no parameter overrides at all
     assert node.get_parameter("gravity_source").value == "model"

@@ -13,7 +13,7 @@ from perspectivenet_ros.conversions import (
     BadInputError, camera_from_info, compressed_to_rgb, gravity_from_imu, image_to_rgb, rgb_to_image,
 )
 from perspectivenet_ros.rectify import Rectifier, new_camera_matrix
-from ros_harness import camera_info, header, imu
+from perspectivenet_ros.testing import camera_info, header, imu
 
 RNG = np.random.default_rng(7)
 RGB = RNG.integers(0, 256, (5, 6, 3), dtype=np.uint8)

@@ -14,7 +14,7 @@ from perspectivenet_core.data.markers import DELETEALL, NS_BOXES, NS_EDGES, NS_L
 from perspectivenet_core.geometry import gravity_from_pitch_roll
 from perspectivenet_ros.conversions import rgb_to_image
 from perspectivenet_ros.markers import boxes_from_markers
-from ros_harness import Camera, camera_info, header, imu, wait_for
+from perspectivenet_ros.testing import Camera, camera_info, header, imu, wait_for
 
 RNG = np.random.default_rng(3)
 H, W = 96, 128

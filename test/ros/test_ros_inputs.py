@@ -13,7 +13,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from perspectivenet_core.visualization import draw_detections
 from perspectivenet_ros.conversions import image_to_rgb, rgb_to_image
 from perspectivenet_ros.overlay import overlay_colors, overlay_labels
-from ros_harness import Camera, camera_info, header, imu, wait_for
+from perspectivenet_ros.testing import Camera, camera_info, header, imu, wait_for
 from test_ros_detector import K, H, W, assert_markers_match, scene
 
 BEST_EFFORT = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)

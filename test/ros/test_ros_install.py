@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ros_harness import Camera, wait_for
+from perspectivenet_ros.testing import Camera, wait_for
 from test_ros_detector import K, assert_markers_match, scene
 
 REPO = Path(__file__).resolve().parents[2]

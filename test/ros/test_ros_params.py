@@ -13,7 +13,7 @@ from perspectivenet_ros import params as parameters
 from perspectivenet_ros.detector_node import DetectorNode
 from perspectivenet_ros.lifecycle_node import LifecycleDetectorNode
 from perspectivenet_ros.main import EXIT_BAD_PARAMETER, run
-from ros_harness import Camera, wait_for
+from perspectivenet_ros.testing import Camera, wait_for
 from test_ros_detector import K, assert_markers_match, scene
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "detector.yaml"

@@ -21,7 +21,7 @@ from perspectivenet_ros.recorder import evaluate_bag
 from perspectivenet_ros.replay import (
     EXIT_ERROR, EXIT_INTERRUPTED, MARKERS_TOPIC, ReplayOptions, build_parser, main, replay,
 )
-from ros_harness import stamp_of, wait_for
+from perspectivenet_ros.testing import stamp_of, wait_for
 
 OVERLAY_TOPIC = "/perspectivenet/overlay"
 FRAMES, SIZE = 5, (160, 120)

@@ -1,4 +1,5 @@
-"""A real rclpy graph for tests: its own context, an executor thread, the detector and a test node.
+"""Test helpers (like ``torch.testing``): a real rclpy graph with its own context, an executor thread, the detector
+and a test node, for this package's tests, its benchmarks and a user's own pipeline tests.
 
 Every test gets a fresh :class:`RosGraph` (fixture ``graph``), so nodes start and stop many
 times in one process. Discovery here takes 0.05 s or ~3 s at random: nothing sleeps, every

@@ -1,4 +1,4 @@
-"""Builders of ground-truth records and detections for the evaluation tests."""
+"""Test helpers (like ``torch.testing``): ground truth and detections built for evaluation tests and benchmarks."""
 from __future__ import annotations
 
 from dataclasses import dataclass
