@@ -30,6 +30,8 @@ setup(
         (f"share/{PACKAGE_NAME}/launch", sorted(glob("launch/*.launch.py"))),
     ],
     install_requires=["setuptools"],
+    # colcon test runs pytest (not unittest, which finds none of test/) when pytest is a test extra.
+    extras_require={"test": ["pytest"]},
     zip_safe=False,
     maintainer="PerspectiveNet maintainers",
     maintainer_email="perspectivenet@example.com",

@@ -118,3 +118,20 @@ def test_console_scripts_go_to_lib_package(install_prefix: Path) -> None:
         script = install_prefix / "lib" / PACKAGE / name
         assert script.is_file() and os.access(script, os.X_OK), f"console script {name} not at {script}"
     assert not (install_prefix / "bin").exists(), "scripts were installed to bin/"
+
+
+@pytest.mark.slow
+def test_colcon_test_runs_the_pytest_suite_and_its_linters(install_prefix: Path) -> None:
+    """`colcon test` runs test/ with pytest; here only the two linters, which must pass in the copied sources.
+
+    Without pytest as a test extra of setup.py, colcon falls back to unittest, which finds nothing.
+    """
+    workspace = install_prefix.parents[1]
+    base = [sys.executable, "-m", "colcon", "--log-base", "log"]
+    paths = ["--base-paths", "src", "--build-base", "build", "--install-base", "install"]
+    result = subprocess.run(base + ["test", *paths, "--pytest-args", "-k", "flake8 or pep257"], cwd=workspace,
+                            capture_output=True, text=True, timeout=BUILD_TIMEOUT_S)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = subprocess.run(base + ["test-result", "--test-result-base", "build"], cwd=workspace,
+                             capture_output=True, text=True, timeout=60)
+    assert "Summary: 2 tests, 0 errors, 0 failures, 0 skipped" in summary.stdout, summary.stdout + summary.stderr
