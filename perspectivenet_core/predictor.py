@@ -54,6 +54,24 @@ class Detections:
     def __len__(self) -> int:
         return int(self.scores.shape[0])
 
+    def select(self, keep: np.ndarray) -> Detections:
+        """The detections where ``keep`` (bool (N,) mask or integer indices) holds, in their order."""
+        keep = np.asarray(keep)
+        index = np.flatnonzero(keep) if keep.dtype == bool else keep.astype(np.int64)
+        if keep.dtype == bool and len(keep) != len(self):
+            raise ValueError(f"Detections.select: mask of {len(keep)} for {len(self)} detections")
+        return Detections(class_ids=self.class_ids[index], class_names=[self.class_names[i] for i in index],
+                          scores=self.scores[index], boxes2d=self.boxes2d[index], points=self.points[index],
+                          boxes3d=self.boxes3d[index], corners_cam=self.corners_cam[index],
+                          pitch=self.pitch, roll=self.roll)
+
+    def of_classes(self, names: Sequence[str]) -> Detections:
+        """The detections of the classes in ``names`` (empty: all of them)."""
+        if not names:
+            return self
+        wanted = set(names)
+        return self.select(np.array([name in wanted for name in self.class_names], dtype=bool))
+
 
 class Predictor:
     """Runs a PerspectiveNet on numpy images.

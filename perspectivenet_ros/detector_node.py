@@ -29,12 +29,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from perspectivenet_core.data.bag_messages import stamp_ns
 
 from . import params as parameters
-from .conversions import BadInputError, camera_from_info, rgb_to_image
+from .conversions import BadInputError, camera_from_info
 from .diagnostics import DetectorStats, diagnostic_array
-from .markers import detections_to_markers
 from .model import apply_settings, check_class_filter, check_gravity_source, load_predictor, model_label, ready_line
-from .overlay import draw_overlay
-from .pipeline import decode, keep_classes, prepare_rgb
+from .pipeline import decode, detect, frame_outputs, prepare_rgb
 from .rectify import Rectifier
 
 NODE_NAME = "perspectivenet"
@@ -268,17 +266,17 @@ class DetectorCore:
         start, cpu_before = time.perf_counter(), time.thread_time()
         try:
             with self._lock:
-                detections = self.predictor.predict(frame.rgb, frame.K, pitch=frame.pitch, roll=frame.roll)
-        except (ValueError, RuntimeError) as error:
-            self._skip("inference_error", f"inference failed: {error}")
+                detections = detect(self.predictor, frame, params)
+        except BadInputError as error:
+            self._skip(error.kind, str(error))
             return
         inference_s, inference_cpu_s = time.perf_counter() - start, time.thread_time() - cpu_before
-        detections = keep_classes(detections, params.class_filter)
-        self.markers_pub.publish(detections_to_markers(detections, msg.header))
         overlay = params.overlay == "on" or (
             params.overlay == "auto" and self.overlay_pub.get_subscription_count() > 0)
-        if overlay:
-            self.overlay_pub.publish(rgb_to_image(draw_overlay(frame.rgb, detections), msg.header))
+        markers, image = frame_outputs(detections, frame, msg.header, overlay=overlay)
+        self.markers_pub.publish(markers)
+        if image is not None:
+            self.overlay_pub.publish(image)
         stamp = msg.header.stamp
         latency_s = self.node.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
         glue_cpu_s = time.thread_time() - cpu_start - inference_cpu_s  # this thread's CPU outside predict

@@ -8,7 +8,6 @@ diagnostics counter; the caller decides to skip the frame and warn.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -16,7 +15,9 @@ import numpy as np
 
 from perspectivenet_core.data.bag_messages import stamp_ns
 
-from .conversions import BadInputError, CameraModel, compressed_to_rgb, gravity_from_imu, image_to_rgb
+from .conversions import BadInputError, CameraModel, compressed_to_rgb, gravity_from_imu, image_to_rgb, rgb_to_image
+from .markers import detections_to_markers
+from .overlay import draw_overlay
 from .params import DetectorParams
 from .rectify import Rectifier
 
@@ -88,16 +89,21 @@ def prepare_rgb(
     return PreparedFrame(rgb=rgb, K=K, pitch=pitch, roll=roll)
 
 
-def keep_classes(detections, class_filter: list[str]):
-    """``detections`` restricted to the classes named in ``class_filter`` (empty: all)."""
-    if not class_filter:
-        return detections
-    keep = np.array([name in class_filter for name in detections.class_names], dtype=bool)
-    changes = {}
-    for item in dataclasses.fields(detections):
-        value = getattr(detections, item.name)
-        if isinstance(value, np.ndarray) and value.ndim >= 1 and len(value) == len(keep):
-            changes[item.name] = value[keep]
-        elif isinstance(value, list) and len(value) == len(keep):
-            changes[item.name] = [v for v, k in zip(value, keep) if k]
-    return dataclasses.replace(detections, **changes)
+def detect(predictor, frame: PreparedFrame, params: DetectorParams):
+    """The Predictor on a prepared frame, restricted to ``params.class_filter``: the node's and the direct
+    replay's one inference step.
+
+    Raises:
+        BadInputError: kind ``inference_error`` when the model cannot run on the frame (e.g. no camera head).
+    """
+    try:
+        detections = predictor.predict(frame.rgb, frame.K, pitch=frame.pitch, roll=frame.roll)
+    except (ValueError, RuntimeError) as error:
+        raise BadInputError(f"inference failed: {error}", "inference_error") from error
+    return detections.of_classes(params.class_filter)
+
+
+def frame_outputs(detections, frame: PreparedFrame, header, *, overlay: bool):
+    """``(MarkerArray, overlay Image or None)`` of one frame's detections, stamped with ``header``."""
+    markers = detections_to_markers(detections, header)
+    return markers, (rgb_to_image(draw_overlay(frame.rgb, detections), header) if overlay else None)

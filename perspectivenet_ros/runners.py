@@ -25,11 +25,9 @@ from perspectivenet_core.data.bag import open_typestore
 from perspectivenet_core.data.bag_messages import stamp_ns
 from perspectivenet_core.data.markers import count_detections
 
-from .conversions import BadInputError, camera_from_info, rgb_to_image
-from .markers import detections_to_markers
-from .overlay import draw_overlay
+from .conversions import BadInputError, camera_from_info
 from .params import DetectorParams
-from .pipeline import keep_classes, prepare_frame
+from .pipeline import detect, frame_outputs, prepare_frame
 from .rectify import Rectifier
 
 MARKERS_TOPIC, OVERLAY_TOPIC = "/perspectivenet/markers", "/perspectivenet/overlay"
@@ -82,18 +80,15 @@ class DirectRunner:
             if isinstance(self._camera, BadInputError):
                 raise self._camera
             frame = prepare_frame(msg, self._camera, self._imu, self.params, self._rectifier)
-            detections = self.predictor.predict(frame.rgb, frame.K, pitch=frame.pitch, roll=frame.roll)
+            detections = detect(self.predictor, frame, self.params)  # the node's own step
         except BadInputError as error:
             self.skipped[error.kind] = self.skipped.get(error.kind, 0) + 1
             return None
-        except ValueError:  # the model cannot run on this frame (e.g. no camera head): as the node does
-            self.skipped["inference_error"] = self.skipped.get("inference_error", 0) + 1
-            return None
-        detections = keep_classes(detections, self.params.class_filter)
         header = _rclpy_header(msg.header)
-        self.recorder.write(MARKERS_TOPIC, detections_to_markers(detections, header), time_ns)
-        if self.params.overlay == "on":
-            self.recorder.write(OVERLAY_TOPIC, rgb_to_image(draw_overlay(frame.rgb, detections), header), time_ns)
+        markers, image = frame_outputs(detections, frame, header, overlay=self.params.overlay == "on")
+        self.recorder.write(MARKERS_TOPIC, markers, time_ns)
+        if image is not None:
+            self.recorder.write(OVERLAY_TOPIC, image, time_ns)
         return len(detections)
 
     def finish(self) -> dict:

@@ -165,3 +165,22 @@ def test_missing_default_checkpoint_is_explained(monkeypatch):
     with pytest.raises(FileNotFoundError, match="perspectivenet-train") as info:
         Predictor.from_checkpoint()
     assert str(missing) in str(info.value)
+
+
+def test_detections_select_and_of_classes_keep_every_field_aligned():
+    from perspectivenet_core.predictor import Detections
+
+    n = 4
+    det = Detections(class_ids=np.arange(n), class_names=["chair", "table", "chair", "bed"],
+                     scores=np.array([0.9, 0.8, 0.7, 0.6], np.float32), boxes2d=np.arange(n * 4.0).reshape(n, 4),
+                     points=np.arange(n * 18.0).reshape(n, 9, 2), boxes3d=np.arange(n * 7.0).reshape(n, 7),
+                     corners_cam=np.arange(n * 24.0).reshape(n, 8, 3), pitch=0.2, roll=0.01)
+    chairs = det.of_classes(["chair", "sofa"])
+    assert chairs.class_names == ["chair", "chair"] and chairs.class_ids.tolist() == [0, 2]
+    for field in ("scores", "boxes2d", "points", "boxes3d", "corners_cam"):
+        np.testing.assert_array_equal(getattr(chairs, field), getattr(det, field)[[0, 2]])
+    assert (chairs.pitch, chairs.roll) == (0.2, 0.01)
+    assert det.of_classes([]) is det and len(det.of_classes(["sofa"])) == 0
+    assert det.select(np.array([3, 1])).class_names == ["bed", "table"]
+    with pytest.raises(ValueError, match="mask of 3 for 4"):
+        det.select(np.ones(3, bool))
