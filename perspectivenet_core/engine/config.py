@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..model.config import ModelConfig
+from ..model.config import ModelConfig, upgrade_model_dict
 
 PRESETS = ("paper", "compact", "lite", "tiny")
 OPTIMIZERS = ("sgd", "adamw")
@@ -177,6 +177,7 @@ class TrainConfig:
             if key == "model":
                 if not isinstance(value, dict):
                     raise ValueError(f"{source}: 'model' must be a mapping of ModelConfig fields; got {value!r}")
+                value = upgrade_model_dict(value)  # a run or checkpoint of an older version
                 loss = {**merged["model"].get("loss", {}), **value.get("loss", {})}
                 merged["model"] = {**merged["model"], **value, "loss": loss}
             else:

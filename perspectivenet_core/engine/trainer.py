@@ -161,7 +161,13 @@ class Trainer:
         if not state_path.exists():
             return 0
         state = load_state(state_path)
-        stored, current = state["train_config"], self.cfg.to_dict()
+        # Read the stored config as a TrainConfig again, so that a run started before a field was added
+        # (its default keeps the old behaviour) or renamed (ModelConfig's legacy keys) still resumes.
+        try:
+            stored = TrainConfig.from_dict(state["train_config"]).to_dict()
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{state_path}: its stored train config does not parse: {error}") from error
+        current = self.cfg.to_dict()
         if stored != current:
             diff = sorted(k for k in set(stored) | set(current) if stored.get(k) != current.get(k))
             raise ValueError(f"{state_path}: the run was started with a different config (fields {diff} differ); "

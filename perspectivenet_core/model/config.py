@@ -251,11 +251,7 @@ class ModelConfig:
     def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
         """Inverse of :meth:`to_dict`; unknown keys raise ``ValueError`` naming them."""
         known = {f.name for f in dataclasses.fields(cls)}
-        if LEGACY_CONSISTENCY_KEY in data:  # checkpoints before L_p and L_proj had a switch each
-            data = dict(data)
-            both = data.pop(LEGACY_CONSISTENCY_KEY)
-            for key in ("use_perspective_loss", "use_proj_loss"):
-                data.setdefault(key, both)
+        data = upgrade_model_dict(data)
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"ModelConfig.from_dict: unknown keys {unknown}")
@@ -265,6 +261,21 @@ class ModelConfig:
         if set(loss) - loss_known:
             raise ValueError(f"ModelConfig.from_dict: unknown loss keys {sorted(set(loss) - loss_known)}")
         return cls(**kwargs, loss=LossConfig(**loss))
+
+
+def upgrade_model_dict(data: dict[str, Any]) -> dict[str, Any]:
+    """A ModelConfig dict of an older version in today's keys (a copy; today's dicts come back equal).
+
+    ``use_consistency_loss`` (before L_p and L_proj had a switch each) becomes both
+    ``use_perspective_loss`` and ``use_proj_loss``, unless the dict names them itself.
+    """
+    if LEGACY_CONSISTENCY_KEY not in data:
+        return dict(data)
+    data = dict(data)
+    both = data.pop(LEGACY_CONSISTENCY_KEY)
+    for key in ("use_perspective_loss", "use_proj_loss"):
+        data.setdefault(key, both)
+    return data
 
 
 def ablation(name: str, base: ModelConfig | None = None) -> ModelConfig:

@@ -70,3 +70,37 @@ def test_resume_equals_uninterrupted(synth_json, tmp_path):
     # Another config on the same folder is refused, naming what differs.
     with pytest.raises(ValueError, match=r"different config.*\['lr'\]"):
         build_trainer(_cfg(lr=0.02), synth_json, tmp_path / "b", device=CPU, progress=False).train()
+
+
+def test_a_run_of_an_older_version_resumes(synth_json, tmp_path, capsys):
+    """A run folder whose stored config predates a field (init_partial) or a rename resumes.
+
+    The rename: use_consistency_loss, now two switches; the stored old switch is honoured, not
+    replaced by today's default.
+    """
+    from perspectivenet_core.engine.cli import main
+    from perspectivenet_core.engine.config import TrainConfig
+    from perspectivenet_core.engine.state import load_state, save_state
+
+    run = tmp_path / "old"
+    common = ["--data", str(synth_json), "--device", "cpu", "--no-progress", "--out", str(run)]
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("preset: tiny\nmax_iters: 2\nlr_steps: []\nmodel:\n  use_perspective_loss: false\n"
+                   "  use_proj_loss: false\n")
+    assert main(common + ["--config", str(cfg), "--until", "1"]) == 0
+    state_path = run / "train_state.safetensors"
+    state = load_state(state_path)
+    old = dict(state["train_config"])
+    del old["init_partial"]
+    model = {k: v for k, v in old["model"].items() if k not in ("use_perspective_loss", "use_proj_loss")}
+    old["model"] = {**model, "use_consistency_loss": False}
+    save_state(state_path, {**state, "train_config": old})
+    config = json.loads((run / "config.json").read_text())
+    del config["init_partial"]
+    config["model"] = dict(old["model"])
+    (run / "config.json").write_text(json.dumps(config))
+    capsys.readouterr()
+    assert main(common) == 0
+    assert "resumed at iteration 1, finished 2" in capsys.readouterr().err
+    restored = TrainConfig.from_dict(old)
+    assert not restored.model.use_perspective_loss and not restored.model.use_proj_loss and not restored.init_partial
