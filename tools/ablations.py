@@ -197,10 +197,9 @@ def _heatmap_figure(cache: Path, out: Path) -> None:
 def matched_points(records: list, preds: dict, min_iou: float = 0.5) -> dict[tuple[int, int], np.ndarray]:
     """Per non-ignored GT object ``(image_id, object index)``: the points of the detection matched to it.
 
-    Same class, 2D IoU >= ``min_iou``, greedy by score, as the evaluation pairs them.
+    Same class, 2D IoU >= ``min_iou``, greedy by score (objects flagged ``ignore`` are not targets).
     """
-    import torch
-    from torchvision.ops import box_iou
+    from perspectivenet_core.evaluation import iou2d
 
     out = {}
     for rec in records:
@@ -208,8 +207,7 @@ def matched_points(records: list, preds: dict, min_iou: float = 0.5) -> dict[tup
         gts = [(k, o) for k, o in enumerate(rec.objects) if not o.ignore]
         if pred is None or not len(pred) or not gts:
             continue
-        iou = box_iou(torch.as_tensor(pred.boxes2d, dtype=torch.float64),
-                      torch.as_tensor(np.array([o.box2d for _, o in gts]), dtype=torch.float64)).numpy()
+        iou = iou2d(np.asarray(pred.boxes2d, dtype=np.float64), np.array([o.box2d for _, o in gts]))
         taken: set[int] = set()
         for d in np.argsort(-pred.scores, kind="stable"):
             same = [j for j, (_, o) in enumerate(gts) if o.category == pred.class_names[d] and j not in taken]

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from perspectivenet_core.data.bag import BagError, iter_messages
+from perspectivenet_core.data.markers import count_detections
 from perspectivenet_core.evaluation import main_errors
 from perspectivenet_core.predictor import default_checkpoint_path
 
@@ -261,7 +262,7 @@ def model_sha256(path: str | Path) -> str:
 def _busiest_overlay(summary: dict) -> str:
     """Of the overlays written, the one of the frame with the most detections (the first on ties)."""
     bag = Path(summary["overlays"][0]).parents[1] / "bag"
-    counts = [len(msg.markers) for topic, _, _, msg in iter_messages(bag, [replay_tool.MARKERS_TOPIC])
+    counts = [count_detections(msg) for topic, _, _, msg in iter_messages(bag, [replay_tool.MARKERS_TOPIC])
               if topic == replay_tool.MARKERS_TOPIC]
     by_frame = {int(Path(p).stem.split("_")[-1]): p for p in summary["overlays"]}
     return by_frame[max(by_frame, key=lambda i: (counts[i] if i < len(counts) else 0, -i))]

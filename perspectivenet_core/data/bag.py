@@ -240,8 +240,7 @@ def _frame(path: Path, index: int, stamp: int, msgs: dict[str, Any], latest: dic
     cubes = [m for m in (msgs[TOPIC_MARKERS].markers if TOPIC_MARKERS in msgs else [])
              if m.ns == NS_BOXES and m.type == CUBE and m.action == ADD]
     if g is None and cubes:
-        q = cubes[0].pose.orientation
-        _, p, r = box_from_cube(np.zeros(3), np.array([q.x, q.y, q.z, q.w]), np.ones(3))
+        _, p, r = box_from_cube(*cube_arrays(cubes[0]))
         g = gravity_from_pitch_roll(np.array([p]), np.array([r]))[0]
     if g is None:
         warnings.warn(f"{where}: no Imu and no ground-truth box: pitch = roll = 0 assumed", stacklevel=3)

@@ -198,20 +198,18 @@ class Trainer:
         own = self.model.state_dict()
         if "class_mean_sizes" in own:
             state["class_mean_sizes"] = own["class_mean_sizes"]
-        if self.cfg.init_partial:  # an ablation row from the full model's weights: same names must fit
-            dropped = sorted(set(state) - set(own))
-            fresh = sorted(set(own) - set(state))
-            state = {k: v for k, v in state.items() if k in own}
-            state.update({k: own[k] for k in fresh})
-            if self.info.is_main:
-                print(f"init-from {path} (partial): {len(dropped)} tensors dropped, {len(fresh)} start from "
-                      f"their initialisation", file=sys.stderr)
-        elif self.cfg.model.camera_head and not meta.config.get("camera_head", False):
-            added = {k: v for k, v in own.items() if k.startswith(CAMERA_HEAD_PREFIX)}
-            state.update(added)
-            if self.info.is_main:
-                print(f"init-from {path}: it has no camera head; the camera head "
-                      f"({len(added)} tensors) starts from its initialisation", file=sys.stderr)
+        adds_camera = self.cfg.model.camera_head and not meta.config.get("camera_head", False)
+        # The tensors allowed to keep their fresh initialisation; every other name must fit (load_state_strict).
+        fresh = [k for k in own if k not in state and (self.cfg.init_partial or
+                                                       (adds_camera and k.startswith(CAMERA_HEAD_PREFIX)))]
+        dropped = {k for k in state if k not in own} if self.cfg.init_partial else set()
+        state = {k: v for k, v in state.items() if k not in dropped} | {k: own[k] for k in fresh}
+        if self.info.is_main and self.cfg.init_partial:
+            print(f"init-from {path} (partial): {len(dropped)} tensors dropped, {len(fresh)} start from "
+                  f"their initialisation", file=sys.stderr)
+        elif self.info.is_main and fresh:
+            print(f"init-from {path}: it has no camera head; the camera head "
+                  f"({len(fresh)} tensors) starts from its initialisation", file=sys.stderr)
         load_state_strict(self.model, state, path)
 
     def _truncate_log(self, iteration: int) -> None:

@@ -269,12 +269,11 @@ def upgrade_model_dict(data: dict[str, Any]) -> dict[str, Any]:
     ``use_consistency_loss`` (before L_p and L_proj had a switch each) becomes both
     ``use_perspective_loss`` and ``use_proj_loss``, unless the dict names them itself.
     """
-    if LEGACY_CONSISTENCY_KEY not in data:
-        return dict(data)
     data = dict(data)
-    both = data.pop(LEGACY_CONSISTENCY_KEY)
-    for key in ("use_perspective_loss", "use_proj_loss"):
-        data.setdefault(key, both)
+    if LEGACY_CONSISTENCY_KEY in data:
+        both = data.pop(LEGACY_CONSISTENCY_KEY)
+        for key in ("use_perspective_loss", "use_proj_loss"):
+            data.setdefault(key, both)
     return data
 
 
