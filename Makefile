@@ -5,7 +5,7 @@ PYTHON ?= python3
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: venv test clean demo demo-real sample-bag train-default results bench short-runs ablations
+.PHONY: venv test test-kernels clean demo demo-real sample-bag train-default results bench short-runs ablations
 
 venv: $(STAMP)
 
@@ -21,6 +21,14 @@ $(STAMP): requirements.txt setup.py setup.cfg
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q test $(PYTEST_ARGS)
+
+# The tests whose results depend on floating-point kernels (marker `numerics`: training, shipped
+# references) again under other kernels than this CPU's best: PyTorch's plain ones, then NumPy with
+# every optional (dispatched) CPU feature off. Another machine rounds differently; these must hold there.
+NPY_DISPATCHED = $$($(VENV)/bin/python -c "from numpy._core._multiarray_umath import __cpu_dispatch__ as d; print(' '.join(d))")
+test-kernels: $(STAMP)
+	ATEN_CPU_CAPABILITY=default $(VENV)/bin/python -m pytest -q -m numerics test $(PYTEST_ARGS)
+	NPY_DISABLE_CPU_FEATURES="$(NPY_DISPATCHED)" $(VENV)/bin/python -m pytest -q -m numerics test $(PYTEST_ARGS)
 
 DEMO_OUT ?= demo_output
 DEVICE ?= auto

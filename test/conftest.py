@@ -21,3 +21,27 @@ except ImportError:  # the pure-geometry tests run without torch installed
 if torch is not None:
     # The test machines have 2 cores; more threads only contend.
     torch.set_num_threads(2)
+
+
+def kernels_line() -> str:
+    """Which floating-point kernels this run uses: `make test-kernels` reruns the `numerics` tests under others."""
+    parts = []
+    if torch is not None:
+        parts.append(f"torch CPU capability {torch.backends.cpu.get_cpu_capability()}")
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # NumPy < 2
+        pass
+    else:
+        dispatched = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+        parts.append(f"numpy dispatch {' '.join(dispatched) or 'none (baseline only)'}")
+    return "kernels: " + ", ".join(parts)
+
+
+def pytest_report_header(config):
+    return kernels_line()
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The kernels again beside the counts (``-q`` hides the header)."""
+    terminalreporter.write_line(kernels_line())

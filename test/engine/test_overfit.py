@@ -22,6 +22,23 @@ from engine_helpers import synth_set
 ITERS = 220
 MIN_VISIBILITY, MIN_SIDE_PX, MAX_TRUNCATION_PP = 0.5, 8.0, 0.05
 
+# What the fit must reach, chosen from how far it spread over 5 runs of this test (training seeds
+# 0, 1, 2 on AVX2 kernels; seed 0 under ATEN_CPU_CAPABILITY=default; seed 0 with NumPy's dispatched
+# kernels off). Two hundred steps amplify rounding differences into different end points, so one
+# object can end far from the rest (a stool at IoU 0.667 on one machine, 0.98 on another): the
+# criteria are medians with a margin, plus a floor every object must clear.
+#: Final loss over first: measured 0.024-0.034 (6x margin).
+MAX_LOSS_RATIO = 0.2
+#: Median 2D IoU of the matched objects: measured 0.959-0.976 (an unfit model is near 0.5 or unmatched).
+MIN_MEDIAN_IOU = 0.9
+#: Every object's 2D IoU: measured worst 0.667 (one run), 0.759 (one run), else >= 0.919.
+MIN_IOU = 0.5
+#: Largest 3D centre error, metres: measured at most 0.061 (5x margin).
+MAX_CENTRE_M = 0.3
+#: Median / worst perspective-point error (px) of objects inside the frame: measured medians 1.1-3.5,
+#: worst 7.0.
+MAX_MEDIAN_PP_PX, MAX_PP_PX = 6.0, 12.0
+
 
 def _match(dets, objects):
     """Greedy one-to-one matching of ground truth (largest first) to same-class detections by 2D IoU."""
@@ -38,6 +55,7 @@ def _match(dets, objects):
     return out
 
 
+@pytest.mark.numerics
 @pytest.mark.slow
 def test_overfits_two_synthrooms_images(tmp_path):
     data = synth_set(tmp_path / "data", seeds=(0, 1), size=(256, 192), num_objects=(2, 4))
@@ -46,7 +64,7 @@ def test_overfits_two_synthrooms_images(tmp_path):
         batch_size=2, flip_prob=0.0, box_jitter=0.0, checkpoint_every=10**6, model={"loss": {"pp": 10.0}},
     ), base=TrainConfig.tiny())
     result = build_trainer(cfg, data, tmp_path / "run", device=torch.device("cpu"), progress=False).train()
-    assert result.losses[-1]["loss"] < 0.2 * result.losses[0]["loss"]
+    assert result.losses[-1]["loss"] < MAX_LOSS_RATIO * result.losses[0]["loss"]
 
     predictor = Predictor.from_checkpoint(tmp_path / "run" / "model.safetensors", score_threshold=0.3)
     rows = []
@@ -62,7 +80,8 @@ def test_overfits_two_synthrooms_images(tmp_path):
                         for i, c, t, iou, pp, d in rows)
     print(f"\nafter {ITERS} steps, loss {result.losses[0]['loss']:.2f} -> {result.losses[-1]['loss']:.3f}\n{figures}")
     assert len(rows) >= 3, "too few annotated objects to show anything:\n" + figures
-    assert all(iou > 0.8 for *_, iou, _, _ in rows), figures
-    assert all(d < 0.3 for *_, d in rows), figures
+    ious = [iou for *_, iou, _, _ in rows]
+    assert np.median(ious) >= MIN_MEDIAN_IOU and min(ious) >= MIN_IOU, figures
+    assert all(d < MAX_CENTRE_M for *_, d in rows), figures
     in_frame = [pp for _, _, t, _, pp, _ in rows if t <= MAX_TRUNCATION_PP]
-    assert in_frame and max(in_frame) < 4.0, figures
+    assert in_frame and np.median(in_frame) < MAX_MEDIAN_PP_PX and max(in_frame) < MAX_PP_PX, figures

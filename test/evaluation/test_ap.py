@@ -7,6 +7,9 @@ from perspectivenet_core.evaluation.ap import coco_ap, pr_curve, voc_ap
 from perspectivenet_core.evaluation.evaluator import EvalConfig, evaluate
 from perspectivenet_core.evaluation.matching import MatchRow, RowSet, match_image
 
+#: Reference values (by hand, Monte-Carlo): `make test-kernels` reruns them under other kernels.
+pytestmark = pytest.mark.numerics
+
 
 def test_voc_and_coco_ap_by_hand():
     # 3 GT; detections TP, TP, FP, FP, TP: recall ⅓ ⅔ ⅔ ⅔ 1, precision 1 1 ⅔ ½ ⅗;

@@ -9,6 +9,9 @@ from perspectivenet_core.data.omni3d_json import read_dataset, write_dataset
 from perspectivenet_core.evaluation.cli import main
 from perspectivenet_core.evaluation.predictions import write_predictions
 
+#: Reference values (by hand, Monte-Carlo): `make test-kernels` reruns them under other kernels.
+pytestmark = pytest.mark.numerics
+
 
 @pytest.fixture(scope="module")
 def gt_json(tmp_path_factory):

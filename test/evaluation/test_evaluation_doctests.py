@@ -4,6 +4,9 @@ import importlib
 
 import pytest
 
+#: Reference values by hand and by Monte-Carlo: `make test-kernels` reruns them under other kernels.
+pytestmark = pytest.mark.numerics
+
 WITH_EXAMPLES = ["iou", "iou_oriented", "ap", "errors", "predictions"]
 
 

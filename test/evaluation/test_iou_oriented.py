@@ -8,6 +8,9 @@ from perspectivenet_core.evaluation.iou import iou3d
 from perspectivenet_core.evaluation.iou_oriented import OrientedBoxes, iou3d_oriented, iou3d_oriented_paired
 from perspectivenet_core.geometry import rot_x, rot_y, rot_z
 
+#: Reference values (by hand, Monte-Carlo): `make test-kernels` reruns them under other kernels.
+pytestmark = pytest.mark.numerics
+
 
 def random_rotations(rng, n, max_tilt=math.pi):
     """Yaw anywhere, then a tilt of up to ``max_tilt`` about a random horizontal direction."""

@@ -7,6 +7,9 @@ import pytest
 
 import perspectivenet_core.geometry as geometry
 
+#: Reference values (by hand, Monte-Carlo): `make test-kernels` reruns them under other kernels.
+pytestmark = pytest.mark.numerics
+
 MODULES = sorted(
     f"{geometry.__name__}.{info.name}" for info in pkgutil.iter_modules(geometry.__path__)
 )

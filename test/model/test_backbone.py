@@ -90,6 +90,7 @@ def _test_image():
     return rec.load_image(), False
 
 
+@pytest.mark.numerics
 def test_lite0_key_mapping_gives_the_packages_own_logits_on_a_real_image():
     """``timm``'s tf_efficientnet_lite0 filled by lite0_imagenet_state_dict = the wheel's own network."""
     timm = pytest.importorskip("timm")

@@ -6,6 +6,7 @@ the Predictor the node calls, without DDS) and must land within 2 points of mAP@
 """
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ import pytest
 
 from perspectivenet_core.categories import CLASSES
 from perspectivenet_core.data.bag import TOPIC_COMPRESSED, TOPIC_IMU, TOPIC_INFO, TOPIC_MARKERS, iter_messages, read_bag
+from perspectivenet_core.data.testing import FLOAT_ATOL, message_differences
 from perspectivenet_core.predictor import Predictor, default_checkpoint_path
 from perspectivenet_ros.runners import MARKERS_TOPIC, OVERLAY_TOPIC
 
@@ -50,12 +52,23 @@ def test_sample_bag_is_shipped_small_with_jpeg_camera_imu_and_ground_truth():
     assert sum(len(r.objects) for r in records) >= FRAMES  # every scene has annotated objects
 
 
+@pytest.mark.numerics
 def test_make_sample_bag_reproduces_the_shipped_frames(tmp_path):
-    """Regenerating the first two frames gives the shipped bag's messages byte for byte."""
+    """Regenerating the first two frames gives the shipped bag's messages, value for value.
+
+    Not byte for byte: the ground-truth markers' floats come out of NumPy arithmetic whose last
+    bits depend on the CPU's kernels (measured: edge and perspective-point coordinates 4e-16 to
+    9e-16 m apart between an AVX-512 and an AVX2 machine). Floats must agree within
+    ``FLOAT_ATOL`` (1e-9 m); topics, stamps, strings, integers and the image bytes exactly.
+    """
     bag = write_sample_bag(tmp_path / "sample_bag", frames=2, seed=SEED)
-    fresh = [raw for _, _, _, raw in iter_messages(bag, deserialize=False)]
-    shipped = [raw for _, (_, _, _, raw) in zip(range(len(fresh)), iter_messages(demo.SAMPLE_BAG, deserialize=False))]
-    assert len(fresh) == 8 and fresh == shipped
+    fresh = list(iter_messages(bag))
+    shipped = list(itertools.islice(iter_messages(demo.SAMPLE_BAG), len(fresh)))
+    assert len(fresh) == 8
+    assert [m[:3] for m in fresh] == [m[:3] for m in shipped]  # topic, type, log time
+    differences = [d for (topic, _, t, a), (_, _, _, b) in zip(fresh, shipped)
+                   for d in message_differences(a, b, atol=FLOAT_ATOL, path=f"{topic}@{t}")]
+    assert not differences, "\n".join(differences[:20])
 
 
 @pytest.mark.slow
@@ -80,6 +93,7 @@ def test_demo_replays_through_the_node_into_one_output_folder(tmp_path, capsys):
     assert "frames 3" in printed and "mAP" in printed and "perspective-point error" in printed
 
 
+@pytest.mark.numerics
 @pytest.mark.slow
 def test_shipped_model_reaches_the_recorded_sample_bag_map(tmp_path):
     recorded = json.loads((demo.RESULTS_JSON).read_text())
@@ -109,6 +123,7 @@ def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
     assert ref["reference_boxes"] == 45 and 0 <= ref["found"] <= ref["detections"]  # 46 boxes, 1 refrigerator
 
 
+@pytest.mark.numerics
 def test_shipped_model_estimates_its_own_camera():
     """The node's default gravity_source (model) needs the camera head: the shipped model has it
     (a camera-less model is refused: test_ros_detector.py).
