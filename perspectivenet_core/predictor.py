@@ -65,6 +65,20 @@ class Detections:
                           boxes3d=self.boxes3d[index], corners_cam=self.corners_cam[index],
                           pitch=self.pitch, roll=self.roll)
 
+    def finite(self) -> np.ndarray:
+        """(N,) bool: the detections whose every number (score, 2D box, points, 3D box, corners) is finite.
+
+        All False when the camera's pitch or roll is not finite. Intrinsics at the edge of the
+        physical range can overflow the geometry (fx = 1e300 made NaN boxes); such a detection
+        is dropped (``self.select(self.finite())``), never published.
+        """
+        if not (np.isfinite(self.pitch) and np.isfinite(self.roll)):
+            return np.zeros(len(self), dtype=bool)
+        n = len(self)
+        parts = (self.scores.reshape(n, -1), self.boxes2d.reshape(n, -1), self.points.reshape(n, -1),
+                 self.boxes3d.reshape(n, -1), self.corners_cam.reshape(n, -1))
+        return np.all(np.isfinite(np.concatenate(parts, axis=1)), axis=1)
+
     def of_classes(self, names: Sequence[str]) -> Detections:
         """The detections of the classes in ``names`` (empty: all of them)."""
         if not names:

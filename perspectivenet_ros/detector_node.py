@@ -248,7 +248,7 @@ class DetectorCore:
                     if self._stop.is_set() or not self.node.context.ok():
                         continue  # shutting down: publishers may already be gone
                     self.stats.frame_skipped("internal_error")
-                    self.node.get_logger().error(f"frame failed: {type(error).__name__}: {error}")
+                    self._log("internal_error", f"frame failed: {type(error).__name__}: {error}", error=True)
 
     def _paired_inputs(self, stamp: int):
         """The CameraInfo and Imu nearest to ``stamp``, once newer ones arrived (or after INPUT_GRACE_S)."""
@@ -262,21 +262,35 @@ class DetectorCore:
     def _process(self, msg, received: float) -> None:
         params = self.params
         cpu_start = time.thread_time()
+        notes: list[str] = []
         try:
-            rgb = decode(msg, max_side=params.max_image_side)
+            rgb = decode(msg, max_side=params.max_image_side, notes=notes)
             camera, imu = self._paired_inputs(stamp_ns(msg.header))
             frame = prepare_rgb(rgb, camera, imu, params, self._rectifier, stamp_ns(msg.header))
         except BadInputError as error:
+            if error.kind == "damaged_compressed":
+                self.stats.frame_damaged()
             self._skip(error.kind, str(error))
             return
         self._waiting_since = None
+        if notes:  # the codec warned but the picture is whole: used, and counted as damaged
+            self.stats.frame_damaged()
+            self._log("decoder_warning", f"decoder warning on a frame that is used: {'; '.join(notes)} "
+                      f"({self.stats.snapshot()['frames_damaged']} damaged frames so far)")
+        if camera.frame_id and camera.frame_id != msg.header.frame_id:
+            self._log("frame_id_mismatch", f"CameraInfo frame_id {camera.frame_id!r} differs from the image's "
+                      f"{msg.header.frame_id!r}; the detections are published in the image's frame")
         start, cpu_before = time.perf_counter(), time.thread_time()
         try:
             with self._lock:
-                detections = detect(self.predictor, frame, params)
+                detections, non_finite = detect(self.predictor, frame, params)
         except BadInputError as error:
             self._skip(error.kind, str(error))
             return
+        if non_finite:
+            self.stats.detections_dropped_non_finite(non_finite)
+            self._log("non_finite", f"{non_finite} detection(s) with a non-finite box or point dropped, not "
+                      f"published (K {camera.K.tolist()}; {self.stats.snapshot()['detections_non_finite']} so far)")
         inference_s, inference_cpu_s = time.perf_counter() - start, time.thread_time() - cpu_before
         overlay = params.overlay == "on" or (
             params.overlay == "auto" and self.overlay_pub.get_subscription_count() > 0)
@@ -298,16 +312,18 @@ class DetectorCore:
             if now - self._waiting_since < self.params.camera_info_timeout_s:
                 return  # CameraInfo usually follows the first images within moments
             text = f"no CameraInfo received on 'camera_info' for {now - self._waiting_since:.1f} s"
-        self._warn(kind, f"{text} [image topic {self.image_topic}]")
+        count = self.stats.snapshot()["frames_skipped"].get(kind, 0)
+        self._log(kind, f"frame skipped: {text} [image topic {self.image_topic}] ({count} '{kind}' skips so far)")
 
-    def _warn(self, kind: str, text: str) -> None:
-        """One warning per ``kind`` per ``warn_throttle_s`` (rclpy's throttle is per call site)."""
+    def _log(self, kind: str, text: str, error: bool = False) -> None:
+        """One warning (or error) per ``kind`` per ``warn_throttle_s``, on one line (rclpy's throttle is per
+        call site; log parsers read lines, so newlines from OpenCV's messages become spaces)."""
         now = time.monotonic()
         if now - self._last_warning.get(kind, -float("inf")) < self.params.warn_throttle_s:
             return
         self._last_warning[kind] = now
-        count = self.stats.snapshot()["frames_skipped"].get(kind, 0)
-        self.node.get_logger().warning(f"frame skipped: {text} ({count} '{kind}' skips so far)")
+        line = " ".join(text.split())
+        (self.node.get_logger().error if error else self.node.get_logger().warning)(line)
 
     # --- parameters --------------------------------------------------------------------
     def _validate_parameters(self, changed) -> SetParametersResult:

@@ -102,9 +102,14 @@ class StampedBuffer:
         best = min(reversed(self._items), key=lambda pair: abs(pair[0] - stamp_ns))
         return best[1], abs(best[0] - stamp_ns)
 
-    def reaches(self, stamp_ns: int) -> bool:
-        """Whether an item stamped at or after ``stamp_ns`` has arrived (no nearer one can follow)."""
-        return any(stamp >= stamp_ns for stamp, _ in self._items)
+    def reaches(self, stamp_ns: int, within_ns: float) -> bool:
+        """Whether an item stamped in ``[stamp_ns, stamp_ns + within_ns]`` has arrived (no nearer one can follow).
+
+        Only items within the pairing distance count: one stamped far ahead (a driver's clock
+        jump, ``nanosec`` = 4e9) says nothing about whether the image's own item is still on
+        its way, so it must not make every later image stop waiting for it.
+        """
+        return any(stamp_ns <= stamp <= stamp_ns + within_ns for stamp, _ in self._items)
 
 
 def paired_inputs(image_stamp_ns: int, cameras: StampedBuffer, imus: StampedBuffer, params: DetectorParams):
@@ -126,8 +131,8 @@ def paired_inputs(image_stamp_ns: int, cameras: StampedBuffer, imus: StampedBuff
     if near is None:
         raise BadInputError("no CameraInfo received on 'camera_info' yet", "no_camera_info")
     camera, distance_ns = near
-    if isinstance(camera, BadInputError):
-        raise camera
+    if isinstance(camera, BadInputError):  # a fresh copy: re-raising the stored one would grow its traceback
+        raise BadInputError(str(camera), camera.kind)
     if tolerance_ns > 0 and distance_ns > tolerance_ns:
         raise BadInputError(f"the CameraInfo nearest in stamp is {distance_ns * 1e-9:.3f} s away from the image "
                             f"(camera_info_tolerance_s = {params.camera_info_tolerance_s:g}; 0 takes the latest "
@@ -142,7 +147,7 @@ def paired_inputs(image_stamp_ns: int, cameras: StampedBuffer, imus: StampedBuff
 def inputs_ready(image_stamp_ns: int, cameras: StampedBuffer, imus: StampedBuffer, params: DetectorParams) -> bool:
     """Whether waiting longer cannot give the image a nearer CameraInfo (or Imu)."""
     if params.camera_info_tolerance_s > 0:
-        camera_ok = cameras.reaches(image_stamp_ns)
+        camera_ok = cameras.reaches(image_stamp_ns, params.camera_info_tolerance_s * 1e9)
     else:
         camera_ok = len(cameras) > 0
-    return camera_ok and (params.gravity_source != "imu" or imus.reaches(image_stamp_ns))
+    return camera_ok and (params.gravity_source != "imu" or imus.reaches(image_stamp_ns, params.imu_timeout_s * 1e9))

@@ -8,6 +8,7 @@ diagnostics counter; the caller decides to skip the frame and warn.
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -34,9 +35,12 @@ class PreparedFrame:
     roll: float | None
 
 
-def decode(msg, *, max_side: int) -> np.ndarray:
-    """An Image or CompressedImage message → RGB uint8 (H, W, 3): the core's checked decoder."""
-    return image_from_msg(msg, max_side=max_side)
+def decode(msg, *, max_side: int, notes: list[str] | None = None) -> np.ndarray:
+    """An Image or CompressedImage message → RGB uint8 (H, W, 3): the core's checked decoder.
+
+    ``notes`` collects the codec's harmless warnings on a frame that is used (see ``image_from_msg``).
+    """
+    return image_from_msg(msg, max_side=max_side, notes=notes)
 
 
 def gravity(params: DetectorParams, imu_msg, image_stamp_ns: int | None = None) -> tuple[float | None, float | None]:
@@ -96,6 +100,10 @@ def detect(predictor, frame: PreparedFrame, params: DetectorParams):
     """The Predictor on a prepared frame, restricted to ``params.class_filter``: the node's and the direct
     replay's one inference step.
 
+    Returns:
+        ``(Detections, n)``: only detections whose every number is finite (:meth:`Detections.finite`);
+        ``n`` is how many were dropped for not being so (they are never published).
+
     Raises:
         BadInputError: kind ``inference_error`` when the model cannot run on the frame (e.g. no camera head).
     """
@@ -103,7 +111,8 @@ def detect(predictor, frame: PreparedFrame, params: DetectorParams):
         detections = predictor.predict(frame.rgb, frame.K, pitch=frame.pitch, roll=frame.roll)
     except (ValueError, RuntimeError) as error:
         raise BadInputError(f"inference failed: {error}", "inference_error") from error
-    return detections.of_classes(params.class_filter)
+    finite = detections.finite()
+    return detections.select(finite).of_classes(params.class_filter), int(np.count_nonzero(~finite))
 
 
 def frame_outputs(detections, frame: PreparedFrame, header, *, overlay: bool) -> tuple[bytes, object]:
@@ -112,6 +121,21 @@ def frame_outputs(detections, frame: PreparedFrame, header, *, overlay: bool) ->
     The markers come serialized (:func:`.marker_cdr.marker_array_cdr`): ``Publisher.publish`` sends the
     bytes as they are and the recorder writes them, with no rclpy message objects in between.
     """
+    header = normalized_header(header)
     stamp = header.stamp
     markers = marker_array_cdr(detection_fields(detections), int(stamp.sec), int(stamp.nanosec), header.frame_id)
     return markers, (rgb_to_image(draw_overlay(frame.rgb, detections), header) if overlay else None)
+
+
+def normalized_header(header):
+    """``header``, or a copy whose stamp has ``nanosec`` < 1e9 (the excess carried into ``sec``: the same instant).
+
+    builtin_interfaces/Time requires ``nanosec`` < 1e9; a publisher that breaks that gets its
+    outputs stamped with the instant it meant (pairing reads ``sec·1e9 + nanosec`` likewise).
+    """
+    if int(header.stamp.nanosec) < 1_000_000_000:
+        return header
+    out = copy.copy(header)
+    out.stamp = copy.copy(header.stamp)
+    out.stamp.sec, out.stamp.nanosec = divmod(stamp_ns(header), 1_000_000_000)
+    return out

@@ -7,6 +7,11 @@ Convention:
     a valid focal length, else ``K``: the matrix the inference then uses. Supported models:
     ``plumb_bob`` and ``rational_polynomial`` (cv2.initUndistortRectifyMap) and
     ``equidistant`` (cv2.fisheye).
+
+A camera that cannot be rectified (its CameraInfo was checked by
+:func:`~perspectivenet_core.data.bag_messages.camera_from_info`, yet OpenCV refuses it) raises
+``BadInputError`` of kind ``bad_camera_info``, one line, and the refusal is cached like a map:
+the next frame of that camera gets the same error without OpenCV being asked again.
 """
 from __future__ import annotations
 
@@ -37,7 +42,8 @@ class Rectifier:
     """Undistorts images; the remap tables are computed once per distinct CameraInfo."""
 
     def __init__(self, cache_size: int = CACHE_SIZE) -> None:
-        self._maps: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
+        #: camera key → maps, or the BadInputError of a camera that cannot be rectified.
+        self._maps: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray] | BadInputError] = OrderedDict()
         self._cache_size = cache_size
 
     def __len__(self) -> int:
@@ -46,9 +52,30 @@ class Rectifier:
     def maps(self, camera: CameraModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(map1, map2, K_new)`` for ``camera``, from the cache when possible."""
         key = camera.key
-        if key in self._maps:
-            self._maps.move_to_end(key)
-            return self._maps[key]
+        if key not in self._maps:
+            try:
+                self._maps[key] = self._build(camera)
+            except BadInputError as error:
+                self._maps[key] = error
+            while len(self._maps) > self._cache_size:
+                self._maps.popitem(last=False)
+        self._maps.move_to_end(key)
+        found = self._maps[key]
+        if isinstance(found, BadInputError):  # a fresh error each frame: a re-raised one grows its traceback
+            raise BadInputError(str(found), found.kind)
+        return found
+
+    @staticmethod
+    def _build(camera: CameraModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        try:
+            return Rectifier._opencv_maps(camera)
+        except cv2.error as error:  # a model OpenCV refuses: one line, the CameraInfo's problem
+            raise BadInputError(f"OpenCV cannot build rectification maps for this CameraInfo "
+                                f"({camera.distortion_model}, K {camera.K.tolist()}, D {camera.D.tolist()}, "
+                                f"P {camera.P.tolist()}): {' '.join(str(error).split())}", "bad_camera_info") from None
+
+    @staticmethod
+    def _opencv_maps(camera: CameraModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         K_new = new_camera_matrix(camera)
         size = (camera.width, camera.height)
         model = camera.distortion_model.lower()
@@ -67,10 +94,7 @@ class Rectifier:
         else:
             raise BadInputError(f"cannot rectify distortion model {camera.distortion_model!r} "
                                 f"(supported: {', '.join(PINHOLE_MODELS + FISHEYE_MODELS)})", "bad_camera_info")
-        self._maps[key] = (map1, map2, K_new)
-        while len(self._maps) > self._cache_size:
-            self._maps.popitem(last=False)
-        return self._maps[key]
+        return map1, map2, K_new
 
     def rectify(self, rgb: np.ndarray, camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
         """``(rectified image (H, W, 3), K_new (3, 3))``; an undistorted camera passes through."""

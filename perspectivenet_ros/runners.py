@@ -58,6 +58,7 @@ class DirectRunner:
         self._cameras, self._imus = StampedBuffer(CAMERA_INFO_KEEP), StampedBuffer(IMU_KEEP)
         self._rectifier = Rectifier()
         self.skipped: dict[str, int] = {}
+        self.non_finite = 0  # detections dropped for a non-finite number
 
     def __enter__(self) -> DirectRunner:
         return self
@@ -82,10 +83,11 @@ class DirectRunner:
         try:  # the node's steps: pairing by stamp, preparation, inference
             camera, imu = paired_inputs(stamp_ns(msg.header), self._cameras, self._imus, self.params)
             frame = prepare_frame(msg, camera, imu, self.params, self._rectifier)
-            detections = detect(self.predictor, frame, self.params)  # the node's own step
+            detections, non_finite = detect(self.predictor, frame, self.params)  # the node's own step
         except BadInputError as error:
             self.skipped[error.kind] = self.skipped.get(error.kind, 0) + 1
             return None
+        self.non_finite += non_finite
         header = _rclpy_header(msg.header)
         markers, image = frame_outputs(detections, frame, header, overlay=self.params.overlay == "on")
         self.recorder.write_raw(MARKERS_TOPIC, TYPE_MARKERS, time_ns, markers)
@@ -94,7 +96,10 @@ class DirectRunner:
         return len(detections)
 
     def finish(self) -> dict:
-        return {"frames_skipped": dict(self.skipped)}
+        summary = {"frames_skipped": dict(self.skipped)}
+        if self.non_finite:
+            summary["detections_non_finite"] = self.non_finite
+        return summary
 
 
 class NodeRunner:

@@ -6,7 +6,8 @@ Builders (numpy → rosbags message): :func:`header`, :func:`image_msg`,
 accept rosbags messages *and* rclpy messages alike: :func:`image_from_msg`,
 :func:`image_array_from_msg`, :func:`camera_from_info`, :func:`gravity_from_imu`. They are the
 one home of decoding and its checks — for bags and for the live node — and raise
-:class:`BadInputError` (a ValueError) whose ``kind`` names the problem.
+:class:`BadInputError` (a ValueError, :mod:`.input_errors`) whose ``kind`` names the problem; CameraInfo
+checks live in :mod:`.camera_info`, the compressed-frame header and codec in :mod:`.compressed`.
 
 Convention:
     - Image data rows are ``step`` bytes (≥ width · bytes per pixel; padding ignored);
@@ -17,13 +18,15 @@ Convention:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
 import cv2
 import numpy as np
 
+from . import compressed
+from .camera_info import CameraModel, camera_from_info  # noqa: F401 (re-exported)
+from .input_errors import BadInputError
 from .markers import MarkerSpec
 
 #: Standard gravity (m/s²) used for the synthetic accelerometer reading.
@@ -145,18 +148,6 @@ def _bytes(data: Any) -> np.ndarray:
         return np.asarray(data, dtype=np.uint8).reshape(-1)
 
 
-class BadInputError(ValueError):
-    """A message that cannot be used; ``kind`` names the problem (the node's diagnostics counter).
-
-    Kinds raised here: ``bad_encoding``, ``bad_size``, ``bad_image``, ``bad_compressed``,
-    ``bad_camera_info``, ``bad_imu``; the node adds its own (``no_camera_info``, ``stale_imu`` …).
-    """
-
-    def __init__(self, message: str, kind: str = "bad_image") -> None:
-        super().__init__(message)
-        self.kind = kind
-
-
 def _check_size(width: int, height: int, max_side: int) -> None:
     if not (0 < width <= max_side and 0 < height <= max_side):
         raise BadInputError(f"image size {width}x{height} is outside 1..{max_side} pixels per side", "bad_size")
@@ -191,32 +182,52 @@ def image_array_from_msg(msg: Any, *, max_side: int = MAX_IMAGE_SIDE) -> np.ndar
     return pix.reshape(h, w, channels) if channels > 1 else pix.reshape(h, w)
 
 
-def image_from_msg(msg: Any, *, max_side: int = MAX_IMAGE_SIDE) -> np.ndarray:
+def _compressed_to_bgr(msg: Any, max_side: int, notes: list[str] | None) -> np.ndarray:
+    data = _bytes(msg.data)
+    what = f"compressed image ({msg.format!r}, {data.size} bytes)"
+    if data.size == 0:
+        raise BadInputError(f"compressed image ({msg.format!r}) has no data", "bad_compressed")
+    try:
+        fmt, width, height = compressed.declared_size(data)
+    except ValueError as error:
+        raise BadInputError(f"{what} could not be decoded: {error}", "bad_compressed") from None
+    if not (0 < width <= max_side and 0 < height <= max_side):  # refused before anything is allocated
+        raise BadInputError(f"{what}: its {fmt} header declares {width}x{height}, outside 1..{max_side} pixels "
+                            "per side (max_image_side); not decoded", "bad_size")
+    bgr, warnings, error = compressed.decode(data)
+    if bgr is None:
+        why = f": {error}" if error else (f": {'; '.join(warnings)}" if warnings else "")
+        raise BadInputError(f"{what} could not be decoded{why}", "bad_compressed")
+    damage = compressed.damaging(warnings)
+    if damage:
+        raise BadInputError(f"{what} is damaged (the decoder said: {'; '.join(damage)}); frame not used",
+                            "damaged_compressed")
+    if sorted(bgr.shape[:2]) != sorted((height, width)):  # (EXIF orientation may swap the sides)
+        raise BadInputError(f"{what} decoded to {bgr.shape[1]}x{bgr.shape[0]} but its header declares "
+                            f"{width}x{height}", "bad_compressed")
+    if notes is not None:
+        notes.extend(warnings)
+    return bgr
+
+
+def image_from_msg(msg: Any, *, max_side: int = MAX_IMAGE_SIDE, notes: list[str] | None = None) -> np.ndarray:
     """RGB uint8 (H, W, 3) from a sensor_msgs/Image or CompressedImage, checked (the one decoder).
 
     Mono images are replicated to 3 channels; 16-bit ones scaled to 8 bits (÷ 257);
     alpha is dropped; ``step`` padding and ``is_bigendian`` are honoured. CompressedImage:
-    any format OpenCV decodes (jpeg, png).
+    JPEG or PNG (recognised by their bytes, whatever ``format`` says); the size its header
+    declares is checked *before* decoding (:func:`.compressed.declared_size`), and the codec's
+    warnings never reach stderr: harmless ones (junk bytes between segments) are appended to
+    ``notes`` and the frame is used, any other (data missing or corrupt) refuses it.
 
     Raises:
-        BadInputError: as :func:`image_array_from_msg`; a CompressedImage with no data or one
-        OpenCV cannot decode (``bad_compressed``) or of a size outside 1..``max_side`` (``bad_size``).
+        BadInputError: as :func:`image_array_from_msg`; a CompressedImage with no data, not JPEG or
+        PNG, or one OpenCV cannot decode (``bad_compressed``), whose header declares a side outside
+        1..``max_side`` (``bad_size``), or that decodes with parts missing or corrupt
+        (``damaged_compressed``).
     """
     if hasattr(msg, "format") and not hasattr(msg, "encoding"):
-        data = _bytes(msg.data)
-        if data.size == 0:
-            raise BadInputError(f"compressed image ({msg.format!r}) has no data", "bad_compressed")
-        try:
-            bgr = cv2.imdecode(data, cv2.IMREAD_COLOR)
-        except cv2.error as error:
-            bgr, why = None, f": {error}"
-        else:
-            why = ""
-        if bgr is None:
-            raise BadInputError(f"compressed image ({msg.format!r}, {data.size} bytes) could not be decoded{why}",
-                                "bad_compressed")
-        _check_size(bgr.shape[1], bgr.shape[0], max_side)
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+        return cv2.cvtColor(_compressed_to_bgr(msg, max_side, notes), cv2.COLOR_BGR2RGB)
     pix = image_array_from_msg(msg, max_side=max_side)
     _, _, order = ENCODINGS[msg.encoding]
     if order is None:
@@ -229,49 +240,6 @@ def image_from_msg(msg: Any, *, max_side: int = MAX_IMAGE_SIDE) -> np.ndarray:
     if order == (2, 1, 0):
         return np.ascontiguousarray(pix[..., 2::-1])
     return np.ascontiguousarray(pix[..., list(order)])
-
-
-@dataclass(frozen=True)
-class CameraModel:
-    """A validated ``sensor_msgs/CameraInfo``: intrinsics, distortion and the size they apply to."""
-
-    width: int
-    height: int
-    K: np.ndarray  # (3, 3) float64
-    D: np.ndarray  # (n,) float64 distortion coefficients, maybe empty
-    P: np.ndarray  # (3, 4) float64 projection matrix (zeros when unset)
-    distortion_model: str
-
-    @property
-    def distorted(self) -> bool:
-        """True when any distortion coefficient is non-zero."""
-        return bool(self.D.size) and bool(np.any(self.D != 0.0))
-
-    @property
-    def key(self) -> tuple:
-        """A hashable identity (for caching rectification maps)."""
-        return (self.width, self.height, self.distortion_model, self.K.tobytes(), self.D.tobytes(),
-                self.P.tobytes())
-
-
-def camera_from_info(msg: Any) -> CameraModel:
-    """A sensor_msgs/CameraInfo, checked, as a :class:`CameraModel`.
-
-    Raises:
-        BadInputError (kind ``bad_camera_info``): K not a finite calibrated matrix (fx, fy > 0,
-        K[2] = (0, 0, 1)), a zero image size, or non-finite distortion.
-    """
-    K = np.array(msg.k, dtype=np.float64).reshape(3, 3)
-    if not np.isfinite(K).all() or K[0, 0] <= 0 or K[1, 1] <= 0 or not np.allclose(K[2], [0, 0, 1]):
-        raise BadInputError(f"CameraInfo K is not a calibrated camera matrix: {K.tolist()}", "bad_camera_info")
-    width, height = int(msg.width), int(msg.height)
-    if width <= 0 or height <= 0:
-        raise BadInputError(f"CameraInfo size {width}x{height} is not positive", "bad_camera_info")
-    D = np.array(msg.d, dtype=np.float64).reshape(-1)
-    if not np.isfinite(D).all():
-        raise BadInputError(f"CameraInfo distortion {D.tolist()} is not finite", "bad_camera_info")
-    P = np.array(msg.p, dtype=np.float64).reshape(3, 4)
-    return CameraModel(width, height, K, D, P, str(msg.distortion_model))
 
 
 def gravity_from_imu(msg: Any) -> np.ndarray:

@@ -46,7 +46,7 @@ def test_stamped_buffer_pairs_by_nearest_stamp_not_arrival():
     cameras.add(13 * S, bad)
     with pytest.raises(BadInputError) as error:
         paired_inputs(13 * S, cameras, imus, params)
-    assert error.value is bad
+    assert (str(error.value), error.value.kind) == ("K is bad", "bad_camera_info")
 
 
 def test_image_takes_the_camera_info_of_its_own_stamp(graph, predictor):
