@@ -317,7 +317,8 @@ class DetectorCore:
 
     def _log(self, kind: str, text: str, error: bool = False) -> None:
         """One warning (or error) per ``kind`` per ``warn_throttle_s``, on one line (rclpy's throttle is per
-        call site; log parsers read lines, so newlines from OpenCV's messages become spaces)."""
+        call site; log parsers read lines, so newlines from OpenCV's messages become spaces).
+        """
         now = time.monotonic()
         if now - self._last_warning.get(kind, -float("inf")) < self.params.warn_throttle_s:
             return

@@ -89,8 +89,7 @@ def intrinsics_problem(M: np.ndarray, width: int, height: int) -> str | None:
 def _binning_and_roi(msg: Any) -> tuple[int, int, int, int, int, int]:
     """``(bx, by, x_offset, y_offset, roi_width, roi_height)``; 1, 1, 0, 0, 0, 0 when unused."""
     roi = getattr(msg, "roi", None)
-    offsets = (0, 0, 0, 0) if roi is None else (int(roi.x_offset), int(roi.y_offset), int(roi.width),
-                                                 int(roi.height))
+    offsets = (0, 0, 0, 0) if roi is None else (int(roi.x_offset), int(roi.y_offset), int(roi.width), int(roi.height))
     return (max(1, int(getattr(msg, "binning_x", 0))), max(1, int(getattr(msg, "binning_y", 0))), *offsets)
 
 

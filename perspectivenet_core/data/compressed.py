@@ -42,8 +42,9 @@ def _u16(data: np.ndarray, i: int) -> int:
 def _jpeg_size(data: np.ndarray) -> tuple[int, int]:
     i, n = 2, data.size
     while i + 4 <= n:
-        if data[i] != 0xFF:
-            raise ValueError(f"JPEG: no marker at byte {i} (0x{int(data[i]):02x})")
+        if data[i] != 0xFF:  # junk between segments: libjpeg skips it too (with a warning)
+            i += 1
+            continue
         marker = int(data[i + 1])
         if marker == 0xFF:  # fill byte
             i += 1
@@ -127,7 +128,7 @@ _TRAP = _StderrTrap()
 
 
 def decode(data: np.ndarray) -> tuple[np.ndarray | None, list[str], str]:
-    """``cv2.imdecode(data, IMREAD_COLOR)`` with libjpeg's / libpng's stderr lines caught.
+    """Decode a JPEG or PNG as OpenCV does (IMREAD_COLOR), with libjpeg's / libpng's stderr lines caught.
 
     Returns:
         ``(BGR uint8 (H, W, 3) or None, the codec's warning lines, OpenCV's error text or "")``.

@@ -9,7 +9,7 @@ import pytest
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from perspectivenet_core.geometry import gravity_from_pitch_roll
-from perspectivenet_core.data.bag_messages import BadInputError, camera_from_info, image_from_msg
+from perspectivenet_core.data.bag_messages import BadInputError, CameraModel, camera_from_info, image_from_msg
 from perspectivenet_ros.conversions import rgb_to_image
 from perspectivenet_ros.params import DetectorParams
 from perspectivenet_ros.pipeline import gravity
@@ -194,3 +194,19 @@ def test_gravity_from_imu_in_the_optical_frame():
         with pytest.raises(BadInputError, match="linear_acceleration") as error:
             gravity_from_imu(imu(accel, header(0)))
         assert error.value.kind == "bad_imu"
+
+
+def test_a_camera_opencv_refuses_is_one_line_bad_camera_info_and_remembered():
+    """P's last row zero (bypassing camera_from_info's check): OpenCV raises; the refusal is cached."""
+    P = np.concatenate([K, np.zeros((3, 1))], 1)
+    P[2] = 0.0
+    camera = CameraModel(64, 48, K, np.array([0.1, 0, 0, 0, 0]), P, "plumb_bob")
+    rectifier = Rectifier()
+    messages = []
+    for _ in range(2):
+        with pytest.raises(BadInputError, match="OpenCV cannot build rectification maps") as error:
+            rectifier.rectify(np.zeros((48, 64, 3), np.uint8), camera)
+        assert error.value.kind == "bad_camera_info" and "\n" not in str(error.value)
+        messages.append(str(error.value))
+    assert len(rectifier) == 1 and messages[0] == messages[1]
+    assert isinstance(rectifier._maps[camera.key], BadInputError)  # not rebuilt for the next frame
