@@ -96,14 +96,15 @@ class _StderrTrap:
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._file = None
+        self._fd: int | None = None  # an unlinked temporary file, kept for the process's life
 
     def run(self, fn, *args):
         """``(fn(*args), the codec's stderr lines)``; other lines written meanwhile go on to stderr."""
         with self._lock:
-            if self._file is None:
-                self._file = tempfile.TemporaryFile()
-            sink = self._file.fileno()
+            if self._fd is None:
+                self._fd, path = tempfile.mkstemp(prefix="perspectivenet-stderr-")
+                os.unlink(path)
+            sink = self._fd
             os.ftruncate(sink, 0)
             os.lseek(sink, 0, os.SEEK_SET)
             sys.stderr.flush()
