@@ -113,7 +113,8 @@ def evaluate_bag(path: str | Path, markers_topic: str, out_dir: str | Path | Non
         ``<bag>_eval`` beside the bag).
 
     Raises:
-        BagError: the bag has no ground truth, or detections stamped like no image.
+        BagError: the bag has no ground truth or no ``markers_topic`` (naming the topics it has),
+            or detections stamped like no image.
     """
     from perspectivenet_core.evaluation import evaluate, write_report
 
@@ -123,7 +124,7 @@ def evaluate_bag(path: str | Path, markers_topic: str, out_dir: str | Path | Non
         raise BagError(f"{path}: no ground truth on {TOPIC_MARKERS} to evaluate against")
     by_stamp = {rec.stamp_ns: rec for rec in records}
     predictions = {}
-    for _, _, _, msg in iter_messages(path, [markers_topic]):
+    for _, _, _, msg in iter_messages(path, [markers_topic], required=True):
         if not msg.markers:
             continue
         stamp = stamp_ns(msg.markers[0].header)

@@ -85,14 +85,13 @@ def extract_overlays(bag: Path, out_dir: Path, count: int) -> list[Path]:
 
     from perspectivenet_core.data.bag import image_from_msg
 
-    # (rosbags reads every topic when none matches: filter by topic here too)
-    stamps = [t for topic, _, t, _ in iter_messages(bag, [OVERLAY_TOPIC], deserialize=False) if topic == OVERLAY_TOPIC]
+    stamps = [t for _, _, t, _ in iter_messages(bag, [OVERLAY_TOPIC], deserialize=False)]
     if not stamps or count <= 0:
         return []
     picks = {int(i) for i in np.unique(np.linspace(0, len(stamps) - 1, min(count, len(stamps))).round())}
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    overlays = (msg for topic, _, _, msg in iter_messages(bag, [OVERLAY_TOPIC]) if topic == OVERLAY_TOPIC)
+    overlays = (msg for _, _, _, msg in iter_messages(bag, [OVERLAY_TOPIC]))
     for i, msg in enumerate(overlays):
         if i in picks:
             path = out_dir / f"overlay_{i:03d}.png"
@@ -262,8 +261,7 @@ def model_sha256(path: str | Path) -> str:
 def _busiest_overlay(summary: dict) -> str:
     """Of the overlays written, the one of the frame with the most detections (the first on ties)."""
     bag = Path(summary["overlays"][0]).parents[1] / "bag"
-    counts = [count_detections(msg) for topic, _, _, msg in iter_messages(bag, [replay_tool.MARKERS_TOPIC])
-              if topic == replay_tool.MARKERS_TOPIC]
+    counts = [count_detections(msg) for _, _, _, msg in iter_messages(bag, [replay_tool.MARKERS_TOPIC], required=True)]
     by_frame = {int(Path(p).stem.split("_")[-1]): p for p in summary["overlays"]}
     return by_frame[max(by_frame, key=lambda i: (counts[i] if i < len(counts) else 0, -i))]
 

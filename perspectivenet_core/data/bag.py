@@ -180,15 +180,23 @@ def offered_qos(path: str | Path) -> dict[str, list]:
         raise BagError(f"{path}: unreadable or truncated bag ({type(e).__name__}: {e})") from None
 
 
-def iter_messages(path: str | Path, topics: Iterable[str] | None = None, *,
-                  deserialize: bool = True) -> Iterator[tuple[str, str, int, Any]]:
+def iter_messages(path: str | Path, topics: Iterable[str] | None = None, *, deserialize: bool = True,
+                  required: bool = False) -> Iterator[tuple[str, str, int, Any]]:
     """``(topic, msgtype, log_time_ns, message)`` of a bag directory or bare ``.mcap``, in time order.
 
     Messages are deserialised with the bag's own type definitions (Jazzy's if it has none);
     with ``deserialize=False`` the fourth item is the raw CDR ``bytes`` (to copy or republish).
 
+    Args:
+        path: bag directory or ``.mcap`` file.
+        topics: the topics to read (None: every topic). A topic the bag does not have gives
+            no message; a filter that matches no topic gives none at all.
+        deserialize: decode messages (else raw CDR bytes).
+        required: every topic of ``topics`` must be in the bag (for a caller that needs them).
+
     Raises:
-        BagError naming the file when it is missing, truncated or unreadable.
+        BagError naming the file when it is missing, truncated or unreadable, and (``required``)
+        when a topic is missing: the message lists the topics the bag has.
     """
     from rosbags.highlevel import AnyReader
 
@@ -198,6 +206,11 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None, *,
     try:
         with AnyReader([path], default_typestore=open_typestore()) as reader:
             conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            if required and wanted is not None and (missing := wanted - {c.topic for c in conns}):
+                have = sorted({c.topic for c in reader.connections})
+                raise BagError(f"{path}: no topic {', '.join(sorted(missing))} in this bag; it has {have}")
+            if not conns:  # rosbags reads an empty connection list as "all of them"
+                return
             for conn, t, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype) if deserialize else bytes(raw)
                 yield conn.topic, conn.msgtype, int(t), msg

@@ -144,6 +144,26 @@ def test_metadata_yaml_is_complete(tmp_path, records):
     assert topics[TOPIC_IMU]["topic_metadata"]["type"] == "sensor_msgs/msg/Imu"
 
 
+def test_topic_filter_reads_only_those_topics_and_nothing_when_none_matches(tmp_path, records):
+    bag = write_bag(tmp_path / "bag", records)
+    assert [t for t, *_ in iter_messages(bag, [TOPIC_INFO])] == [TOPIC_INFO] * 3
+    # rosbags reads an empty connection list as "every topic": a filter matching nothing must not
+    assert list(iter_messages(bag, ["/no/such/topic"])) == []
+    assert list(iter_messages(bag, [])) == []
+    assert {t for t, *_ in iter_messages(bag, [TOPIC_IMU, "/no/such/topic"])} == {TOPIC_IMU}
+    assert len(list(iter_messages(bag, [TOPIC_IMU], required=True))) == 3
+
+
+def test_required_topic_missing_names_the_topics_the_bag_has(tmp_path, records):
+    bag = write_bag(tmp_path / "bag", records, with_ground_truth=False)
+    with pytest.raises(BagError) as info:
+        list(iter_messages(bag, [TOPIC_MARKERS], required=True))
+    msg = str(info.value)
+    assert str(bag) in msg and TOPIC_MARKERS in msg
+    for topic in (TOPIC_IMAGE, TOPIC_INFO, TOPIC_IMU):
+        assert topic in msg, msg
+
+
 def test_broken_bags_raise_bag_error_naming_the_file(tmp_path, records):
     bag = write_bag(tmp_path / "bag", records)
     (mcap,) = bag.glob("*.mcap")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from mcap_ros2.reader import read_ros2_messages
 
-from perspectivenet_core.data.bag import TOPIC_IMAGE, TOPIC_MARKERS, iter_messages, read_bag, write_bag
+from perspectivenet_core.data.bag import TOPIC_IMAGE, TOPIC_MARKERS, BagError, iter_messages, read_bag, write_bag
 from perspectivenet_core.data.synth import SynthConfig, generate
 from perspectivenet_core.data.bag_messages import image_from_msg
 from perspectivenet_ros.markers import boxes_from_markers
@@ -146,6 +146,9 @@ def test_eval_of_ground_truth_against_itself_is_perfect(bag, tmp_path):
     report, files = evaluate_bag(bag, TOPIC_MARKERS, tmp_path / "eval", plots=False)
     assert report["main"]["mAP_all"] == pytest.approx(1.0)
     assert files["json"].is_file() and files["md"].is_file()
+    # A misspelt markers topic is an error naming the bag's topics, not the images read as markers
+    with pytest.raises(BagError, match=r"no topic /ground_truth/marker in this bag; it has .*/ground_truth/markers"):
+        evaluate_bag(bag, "/ground_truth/marker", tmp_path / "eval_typo", plots=False)
 
 
 def test_missing_truncated_and_unreadable_inputs_name_the_file(tmp_path, bag, capsys):
