@@ -12,8 +12,8 @@ ones get the box of their projected corners clipped to the image).
 """
 from __future__ import annotations
 
+import cv2
 import numpy as np
-from shapely.geometry import MultiPoint, box as shapely_box
 
 from ...geometry import box_corners, clip_boxes2d, perspective_points
 from ..records import ObjectRecord
@@ -22,14 +22,29 @@ from .config import SynthConfig
 from .placement import Placed
 from .render import PartTable, Raycast
 
+#: A hull whose area is under this share of its bounding square's is a point or a segment (OpenCV's
+#: float32 hull of collinear points can be a sliver of a few thousandths of a px²).
+DEGENERATE_HULL_SHARE = 1e-6
+
 
 def truncation(corners_uv: np.ndarray, width: int, height: int) -> float:
-    """Share of the convex hull of ``corners_uv`` (8, 2) outside the image, in [0, 1]."""
-    hull = MultiPoint([tuple(p) for p in corners_uv]).convex_hull
-    if hull.area <= 0:
+    """Share of the convex hull of ``corners_uv`` (8, 2) outside the image ``[−½, W − ½] × [−½, H − ½]``, in [0, 1].
+
+    OpenCV's polygon functions take float32: coordinates are taken relative to the image
+    centre first, to keep them small (the share agrees with shapely's float64 to 1e-6, see the
+    tests). A degenerate hull (a point or a segment, see :data:`DEGENERATE_HULL_SHARE`) counts as
+    fully truncated.
+    """
+    centre = np.array([(width - 1) / 2, (height - 1) / 2])
+    uv = (np.asarray(corners_uv, dtype=np.float64) - centre).astype(np.float32)
+    hull = cv2.convexHull(uv)
+    area = cv2.contourArea(hull)
+    if not area > DEGENERATE_HULL_SHARE * float(np.ptp(uv, axis=0).max()) ** 2:
         return 1.0
-    inside = hull.intersection(shapely_box(-0.5, -0.5, width - 0.5, height - 0.5)).area
-    return float(np.clip(1.0 - inside / hull.area, 0.0, 1.0))
+    w, h = width / 2, height / 2
+    image = np.array([[-w, -h], [w, -h], [w, h], [-w, h]], dtype=np.float32)
+    inside, _ = cv2.intersectConvexConvex(hull, image)
+    return float(np.clip(1.0 - inside / area, 0.0, 1.0))
 
 
 def tight_boxes(mask: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:

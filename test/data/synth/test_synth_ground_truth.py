@@ -15,12 +15,15 @@ from shapely.geometry import MultiPoint, Polygon
 from perspectivenet_core.categories import CLASSES
 from perspectivenet_core.geometry import box_corners, box_points, camera_to_level
 from perspectivenet_core.data.synth import SynthConfig, build_scene
+from perspectivenet_core.data.synth.annotate import truncation
 from perspectivenet_core.data.synth.camera import sample_camera
 
 SMALL = SynthConfig(size=(160, 120))
 NUM_SMALL_SCENES = 200
 #: Tolerances: pixels for the hull test, metres for the depth-in-box test.
 HULL_TOL_PX = 1.0
+#: Truncation (a share of the hull's area): OpenCV's float32 polygons against shapely's float64.
+TRUNCATION_TOL = 1e-6
 DEPTH_TOL_M = 2e-3
 
 
@@ -37,6 +40,30 @@ def _project(points_l: np.ndarray, K: np.ndarray, pitch: float, roll: float) -> 
     pc = points_l @ (Rz @ Rx).T
     uvw = pc @ K.T
     return uvw[:, :2] / uvw[:, 2:], pc[:, 2]
+
+
+def _shapely_truncation(corners_uv: np.ndarray, width: int, height: int) -> float:
+    """Independent reference: share of the corners' hull outside [−½, W − ½] × [−½, H − ½], with shapely."""
+    hull = MultiPoint([tuple(p) for p in corners_uv]).convex_hull
+    if hull.area <= 0:
+        return 1.0
+    return 1.0 - hull.intersection(shapely.box(-0.5, -0.5, width - 0.5, height - 0.5)).area / hull.area
+
+
+def test_truncation_matches_shapely_on_thousands_of_hulls():
+    rng = np.random.default_rng(7)
+    W, H = 640, 480
+    checked = {"inside": 0, "partly": 0, "outside": 0}
+    for k in range(2000):
+        centre = rng.uniform([-300, -200], [W + 300, H + 200])
+        corners = centre + rng.normal(0.0, rng.uniform(1.0, 250.0), (8, 2))
+        ref = _shapely_truncation(corners, W, H)
+        assert truncation(corners, W, H) == pytest.approx(ref, abs=TRUNCATION_TOL), f"hull {k}"
+        checked["inside" if ref == 0 else "outside" if ref == 1 else "partly"] += 1
+    assert min(checked.values()) > 50, checked  # every case is exercised
+    # Degenerate hulls (a point, a segment) count as fully truncated, as in shapely.
+    assert truncation(np.full((8, 2), 10.0), W, H) == 1.0
+    assert truncation(np.stack([np.linspace(0, 100, 8)] * 2, 1), W, H) == 1.0
 
 
 def _footprint(box: np.ndarray) -> Polygon:
@@ -85,6 +112,7 @@ def check_scene(scene) -> int:
         # Visible pixels inside the hull of the projected corners.
         hull = MultiPoint([tuple(p) for p in uv[1:]]).convex_hull.buffer(HULL_TOL_PX)
         assert shapely.contains_xy(hull, us.astype(float), vs.astype(float)).all(), f"object {i} leaks its hull"
+        assert obj.truncation == pytest.approx(_shapely_truncation(uv[1:], W, H), abs=TRUNCATION_TOL)
         # Depth → 3D point in L → inside the Box3D.
         d = rec.depth[vs, us].astype(np.float64)
         pc = (np.stack([us, vs, np.ones_like(us)], 1).astype(np.float64) @ Kinv.T) * d[:, None]
