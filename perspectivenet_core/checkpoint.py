@@ -13,16 +13,15 @@ key                  value
 ``provenance``       JSON object: git commit, data, iterations, date, device, wall time…
 ===================  ==================================================================
 
-Loading parses the header itself before handing the file to safetensors, so every
-problem — missing, truncated, not safetensors, no metadata, another format version,
-tensors that do not fit the config — is a :class:`CheckpointError` naming the file.
+Loading reads the header through safetensors (``safe_open(...).metadata()``) before the
+tensors, so every problem — missing, truncated, not safetensors, no metadata, another format
+version, tensors that do not fit the config — is a :class:`CheckpointError` naming the file.
 """
 from __future__ import annotations
 
 import datetime
 import json
 import os
-import struct
 import subprocess
 import tempfile
 from dataclasses import dataclass, field
@@ -31,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
-from safetensors import SafetensorError
+from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 
@@ -42,8 +41,6 @@ if TYPE_CHECKING:  # the model package imports nothing from here
 FORMAT_VERSION = "perspectivenet-1"
 #: Metadata keys every checkpoint carries.
 REQUIRED_KEYS = ("format", "config", "class_names", "class_mean_sizes", "provenance")
-_HEADER_LEN_BYTES = 8  # safetensors: little-endian u64 header length, then the JSON header
-_MAX_HEADER_BYTES = 100 * 1024 * 1024  # safetensors' own limit
 
 
 class CheckpointError(ValueError):
@@ -178,44 +175,49 @@ def save_checkpoint(
     return atomic_save(_cpu_tensors(model.state_dict()), metadata, path)
 
 
-def read_header(path: str | Path) -> dict[str, Any]:
-    """Parse a safetensors header without loading tensors; ``CheckpointError`` if it is not one.
+#: safetensors' header errors (the text after "Error while deserializing header: ", matched by prefix,
+#: first match wins) → the problem stated in the CheckpointError; anything else: "not a safetensors file".
+_BAD_LENGTH = "not a safetensors file (or truncated): header length does not fit a file of {size} bytes"
+_HEADER_PROBLEMS = (
+    ("header too small", "not a safetensors file: only {size} bytes"),
+    ("invalid header length", _BAD_LENGTH),
+    ("header too large", _BAD_LENGTH),
+    ("invalid json in header: invalid type", "not a safetensors file: header is not a JSON object ({error})"),
+    ("invalid json", "not a safetensors file: header is not JSON ({error})"),
+    ("invalid utf-8", "not a safetensors file: header is not JSON ({error})"),
+    ("invalid start", "not a safetensors file: header is not a JSON object ({error})"),
+    ("incomplete metadata", "truncated: the header's tensors need more data than the file's {size} bytes"),
+    ("invalid offset", "truncated or corrupt: {error}"),
+)
 
-    Returns:
-        The header's JSON object (tensor entries plus ``"__metadata__"`` if present).
+
+def read_file_metadata(path: str | Path) -> dict[str, str]:
+    """The ``dict[str, str]`` metadata of a safetensors file (empty if it has none), tensors not read.
+
+    safetensors checks the header (length, JSON, tensor offsets against the file size);
+    its errors become a ``CheckpointError`` naming the file and the problem.
     """
     path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(path, "no such file")
-    size = path.stat().st_size
-    with path.open("rb") as f:
-        prefix = f.read(_HEADER_LEN_BYTES)
-        if len(prefix) < _HEADER_LEN_BYTES:
-            raise CheckpointError(path, f"not a safetensors file: only {size} bytes")
-        (n,) = struct.unpack("<Q", prefix)
-        if n == 0 or n > _MAX_HEADER_BYTES or _HEADER_LEN_BYTES + n > size:
-            raise CheckpointError(path, f"not a safetensors file (or truncated): header length {n} "
-                                        f"does not fit a file of {size} bytes")
-        raw = f.read(n)
     try:
-        header = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise CheckpointError(path, f"not a safetensors file: header is not JSON ({err})") from err
-    if not isinstance(header, dict):
-        raise CheckpointError(path, "not a safetensors file: header is not a JSON object")
-    data_len = size - _HEADER_LEN_BYTES - n
-    ends = [e["data_offsets"][1] for k, e in header.items()
-            if k != "__metadata__" and isinstance(e, dict) and "data_offsets" in e]
-    if ends and max(ends) > data_len:
-        raise CheckpointError(path, f"truncated: tensors need {max(ends)} data bytes, the file has {data_len}")
-    return header
+        with safe_open(str(path), "pt") as f:
+            return dict(f.metadata() or {})
+    except FileNotFoundError:
+        raise CheckpointError(path, "no such file") from None
+    except OSError as err:
+        raise CheckpointError(path, "not a file (a directory)" if path.is_dir() else f"cannot read: {err}") from err
+    except SafetensorError as err:
+        error = str(err).removeprefix("Error while deserializing header: ")
+        size = path.stat().st_size
+        problem = next((text for key, text in _HEADER_PROBLEMS if error.lower().startswith(key)),
+                       "not a safetensors file: {error}")
+        raise CheckpointError(path, problem.format(size=size, error=error)) from err
 
 
 def read_metadata(path: str | Path) -> CheckpointMeta:
     """The metadata of a PerspectiveNet checkpoint (weights not read)."""
     path = Path(path)
-    meta = read_header(path).get("__metadata__")
-    if not isinstance(meta, dict) or not meta:
+    meta = read_file_metadata(path)
+    if not meta:
         raise CheckpointError(path, "safetensors file without metadata: not a PerspectiveNet checkpoint")
     missing = [k for k in REQUIRED_KEYS if k not in meta]
     if missing:

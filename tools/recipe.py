@@ -141,13 +141,13 @@ def export_shipped(src: Path, dst: Path, *, max_mb: float | None = MAX_MODEL_MB)
     """
     import torch
 
-    from perspectivenet_core.checkpoint import atomic_save, load_checkpoint, load_model, read_header
+    from perspectivenet_core.checkpoint import atomic_save, load_checkpoint, load_model, read_file_metadata
 
     model, _ = load_model(src)  # validates the file against its config
     params = {name for name, _ in model.named_parameters()}
     state, _ = load_checkpoint(src)
     state = {k: (v.half() if k in params and v.dtype == torch.float32 else v).contiguous() for k, v in state.items()}
-    metadata = dict(read_header(src)["__metadata__"])
+    metadata = read_file_metadata(src)
     provenance = json.loads(metadata.get("provenance", "{}"))
     provenance["shipped_export"] = {"from": str(src), "parameters_dtype": "float16"}
     metadata["provenance"] = json.dumps(provenance, sort_keys=True, default=str)

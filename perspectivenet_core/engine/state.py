@@ -20,7 +20,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file
 from torch import Tensor
 
-from ..checkpoint import CheckpointError, atomic_save, read_header
+from ..checkpoint import CheckpointError, atomic_save, read_file_metadata
 
 STATE_FORMAT = "perspectivenet-train-state-1"
 _TENSOR, _NDARRAY, _TUPLE, _ITEMS = "__tensor__", "__ndarray__", "__tuple__", "__items__"
@@ -77,7 +77,7 @@ def save_state(path: str | Path, state: dict[str, Any]) -> Path:
 
 def load_state(path: str | Path) -> dict[str, Any]:
     """Read a state written by :func:`save_state`; ``CheckpointError`` naming the file otherwise."""
-    meta = read_header(path).get("__metadata__") or {}
+    meta = read_file_metadata(path)
     if meta.get("format") != STATE_FORMAT:
         raise CheckpointError(path, f"not a training-state file (format {meta.get('format')!r}, "
                                     f"expected {STATE_FORMAT!r})")

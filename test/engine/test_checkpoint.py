@@ -81,6 +81,10 @@ def test_random_bytes_and_missing(tmp_path):
     header = b'{"a": 1'  # plausible length, not JSON
     (tmp_path / "nojson.safetensors").write_bytes(struct.pack("<Q", len(header)) + header)
     _assert_error(tmp_path / "nojson.safetensors", ["not JSON"])
+    (tmp_path / "empty.safetensors").write_bytes(b"")
+    _assert_error(tmp_path / "empty.safetensors", ["not a safetensors", "only 0 bytes"])
+    (tmp_path / "folder.safetensors").mkdir()
+    _assert_error(tmp_path / "folder.safetensors", ["not a file"])
 
 
 def test_foreign_safetensors(tmp_path):
