@@ -197,9 +197,11 @@ def _heatmap_figure(cache: Path, out: Path) -> None:
 def matched_points(records: list, preds: dict, min_iou: float = 0.5) -> dict[tuple[int, int], np.ndarray]:
     """Per non-ignored GT object ``(image_id, object index)``: the points of the detection matched to it.
 
-    Same class, 2D IoU >= ``min_iou``, greedy by score (objects flagged ``ignore`` are not targets).
+    Same class, 2D IoU >= ``min_iou``, greedy by score: the evaluation's matching
+    (matching.match_same_class); objects flagged ``ignore`` are not targets.
     """
     from perspectivenet_core.evaluation import iou2d
+    from perspectivenet_core.evaluation.matching import match_same_class
 
     out = {}
     for rec in records:
@@ -208,15 +210,10 @@ def matched_points(records: list, preds: dict, min_iou: float = 0.5) -> dict[tup
         if pred is None or not len(pred) or not gts:
             continue
         iou = iou2d(np.asarray(pred.boxes2d, dtype=np.float64), np.array([o.box2d for _, o in gts]))
-        taken: set[int] = set()
-        for d in np.argsort(-pred.scores, kind="stable"):
-            same = [j for j, (_, o) in enumerate(gts) if o.category == pred.class_names[d] and j not in taken]
-            if not same:
-                continue
-            j = max(same, key=lambda j: iou[d, j])
-            if iou[d, j] >= min_iou:
-                taken.add(j)
-                out[(rec.image_id, gts[j][0])] = pred.points[d]
+        matched = match_same_class(iou, pred.scores, np.array(pred.class_names), np.array([o.category for _, o in gts]),
+                                   min_iou)
+        for d in np.nonzero(matched >= 0)[0]:
+            out[(rec.image_id, gts[matched[d]][0])] = pred.points[d]
     return out
 
 

@@ -213,7 +213,7 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
     """Reference 2D boxes of our classes (``N/detections.json``) found by a same-class detection.
 
     Detections by decreasing score take the unmatched same-class reference box of highest 2D
-    IoU ≥ :data:`REFERENCE_IOU`; names outside our classes (e.g. NYU's "refridgerator") are not
+    IoU ≥ :data:`REFERENCE_IOU` (the evaluation's matching); names outside our classes (e.g. NYU's "refridgerator") are not
     counted. ``pitch_deg`` None: the model's camera.
 
     Returns:
@@ -224,6 +224,8 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
     import torch
     from torchvision.ops import box_iou
 
+    from perspectivenet_core.evaluation.matching import match_same_class
+
     per_photo = []
     pitch = None if pitch_deg is None else float(np.radians(pitch_deg))
     for d in sorted(p for p in folder.iterdir() if (p / "img.jpg").is_file() and (p / "detections.json").is_file()):
@@ -231,16 +233,13 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
         bgr = cv2.imread(str(d / "img.jpg"))
         dets = predictor.predict(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), np.loadtxt(d / "cam_K.txt").reshape(3, 3),
                                  pitch=pitch, roll=None if pitch is None else 0.0)
-        found, taken = 0, set()
+        found = 0
         if refs and len(dets):
             iou = box_iou(torch.as_tensor(dets.boxes2d, dtype=torch.float64),
                           torch.tensor([r["bbox"] for r in refs], dtype=torch.float64)).numpy()
-            for i in np.argsort(-dets.scores, kind="stable"):
-                same = [j for j, r in enumerate(refs) if r["class"] == dets.class_names[i] and j not in taken
-                        and iou[i, j] >= REFERENCE_IOU]
-                if same:
-                    taken.add(max(same, key=lambda j: iou[i, j]))
-                    found += 1
+            matched = match_same_class(iou, dets.scores, np.array(dets.class_names),
+                                       np.array([r["class"] for r in refs]), REFERENCE_IOU)
+            found = int((matched >= 0).sum())
         per_photo.append({"photo": d.name, "reference_boxes": len(refs), "found": found, "detections": len(dets)})
     return {"reference_boxes": sum(p["reference_boxes"] for p in per_photo),
             "found": sum(p["found"] for p in per_photo),

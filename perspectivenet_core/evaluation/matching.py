@@ -158,3 +158,32 @@ def match_image(
     tp = matched & ~on_ignored
     ignored = on_ignored | (~matched & det_out) | excluded
     return GroupMatch(tp=tp, ignored=ignored, gt_index=gt_index, n_gt=n_gt, gt_ignored=ignore)
+
+
+def match_same_class(iou: np.ndarray, scores: np.ndarray, det_class: np.ndarray, gt_class: np.ndarray,
+                     threshold: float) -> np.ndarray:
+    """:func:`match_image` with one row and no ignore rules: each detection's matched ground truth.
+
+    Detections by decreasing score (ties: input order) take the unmatched ground truth of their
+    class with the best IoU ≥ ``threshold`` (ties: the first).
+
+    Args:
+        iou (np.ndarray[D, G]): the IoUs (2D or 3D) of detections and ground truth.
+        scores (np.ndarray[D]): detection scores.
+        det_class (np.ndarray[D]), gt_class (np.ndarray[G]): class labels (names or ids).
+        threshold: the least IoU of a match.
+
+    Returns:
+        np.ndarray[D] int: the ground-truth index matched to each detection (input order), −1 if none.
+
+    >>> match_same_class(np.array([[0.6, 0.7], [0.9, 0.0]]), np.array([0.5, 0.8]), np.array(["a", "a"]),
+    ...                  np.array(["a", "a"]), 0.5)
+    array([1, 0])
+    """
+    D, G = np.shape(iou)
+    codes = {c: k for k, c in enumerate(sorted({*np.asarray(det_class).tolist(), *np.asarray(gt_class).tolist()}))}
+    m = match_image(RowSet([MatchRow("2d", threshold)]), {"2d": np.asarray(iou, dtype=np.float64)},
+                    np.asarray(scores, dtype=np.float64), np.zeros(D), np.zeros(G, dtype=bool), np.zeros(G),
+                    np.array([codes[c] for c in np.asarray(det_class).tolist()], dtype=np.int64),
+                    np.array([codes[c] for c in np.asarray(gt_class).tolist()], dtype=np.int64))
+    return m.gt_index[0]

@@ -5,7 +5,7 @@ from perspectivenet_core.evaluation.testing import box_at, dets, dets_from_gt, m
 
 from perspectivenet_core.evaluation.ap import coco_ap, pr_curve, voc_ap
 from perspectivenet_core.evaluation.evaluator import EvalConfig, evaluate
-from perspectivenet_core.evaluation.matching import MatchRow, RowSet, match_image
+from perspectivenet_core.evaluation.matching import MatchRow, RowSet, match_image, match_same_class
 
 
 def test_voc_and_coco_ap_by_hand():
@@ -176,3 +176,27 @@ def test_omni3d_depth_ranges():
     s = report["omni3d"]["summary"]
     assert s["AP3D-N"] == pytest.approx(1.0) and s["AP3D-M"] == 0.0
     assert s["AP3D"] == pytest.approx(51 / 101)
+
+
+def _greedy_loop(iou, scores, det_class, gt_class, threshold):
+    """Plain reference: by decreasing score, the untaken same-class GT of best IoU ≥ threshold (first on ties)."""
+    out, taken = np.full(len(scores), -1), set()
+    for d in sorted(range(len(scores)), key=lambda d: -scores[d]):
+        same = [j for j in range(len(gt_class)) if gt_class[j] == det_class[d] and j not in taken
+                and iou[d, j] >= threshold]
+        if same:
+            out[d] = max(same, key=lambda j: iou[d, j])
+            taken.add(out[d])
+    return out
+
+
+def test_match_same_class_equals_a_plain_greedy_loop():
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        D, G = rng.integers(0, 8, 2)
+        iou = rng.choice([0.0, 0.3, 0.5, 0.7, 0.9], (D, G)) * rng.uniform(0.9, 1.1, (D, G))
+        iou[rng.random((D, G)) < 0.2] = 0.5  # exact ties at the threshold
+        scores = rng.choice([0.2, 0.5, 0.9], D)  # tied scores keep input order
+        det_class, gt_class = rng.choice(["chair", "table"], D), rng.choice(["chair", "table"], G)
+        np.testing.assert_array_equal(match_same_class(iou, scores, det_class, gt_class, 0.5),
+                                      _greedy_loop(iou, scores, det_class, gt_class, 0.5))
