@@ -213,8 +213,9 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
     """Reference 2D boxes of our classes (``N/detections.json``) found by a same-class detection.
 
     Detections by decreasing score take the unmatched same-class reference box of highest 2D
-    IoU ≥ :data:`REFERENCE_IOU` (the evaluation's matching); names outside our classes (e.g. NYU's "refridgerator") are not
-    counted. ``pitch_deg`` None: the model's camera.
+    IoU ≥ :data:`REFERENCE_IOU` (the evaluation's matching, matching.match_same_class); names
+    outside our classes (e.g. NYU's "refridgerator") are not counted. ``pitch_deg`` None: the
+    model's camera.
 
     Returns:
         {"reference_boxes", "found", "detections", "per_photo": [{"photo", "reference_boxes", "found",

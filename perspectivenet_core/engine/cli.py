@@ -24,6 +24,7 @@ from pathlib import Path
 
 import torch
 
+from .. import configure_cli_logging
 from ..categories import CLASSES
 from ..checkpoint import CheckpointError
 from .config import PRESETS, TrainConfig, load_train_config
@@ -109,6 +110,7 @@ def build_trainer(cfg: TrainConfig, data: Path, out: Path, *, device: torch.devi
 def main(argv: list[str] | None = None) -> int:
     """Entry point; a bad input (file, config, run folder) is one error line and exit status 2."""
     args = parse_args(argv)
+    configure_cli_logging()
     try:
         return _run(args)
     except (ValueError, FileNotFoundError, CheckpointError, FolderBusyError) as err:

@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -42,6 +42,8 @@ from .distributed import (
     DistInfo, IterationBatchSampler, all_gather_ints, all_reduce_mean, barrier, epoch_permutation,
 )
 from .state import load_state, rng_state, save_state, set_rng_state
+
+logger = logging.getLogger(__name__)
 
 #: Called as ``hook(model, iteration)`` (unwrapped model, steps done) → flat metrics to log.
 EvalHook = Callable[[nn.Module, int], dict[str, float]]
@@ -205,11 +207,11 @@ class Trainer:
         dropped = {k for k in state if k not in own} if self.cfg.init_partial else set()
         state = {k: v for k, v in state.items() if k not in dropped} | {k: own[k] for k in fresh}
         if self.info.is_main and self.cfg.init_partial:
-            print(f"init-from {path} (partial): {len(dropped)} tensors dropped, {len(fresh)} start from "
-                  f"their initialisation", file=sys.stderr)
+            logger.info("init-from %s (partial): %d tensors dropped, %d start from their initialisation",
+                        path, len(dropped), len(fresh))
         elif self.info.is_main and fresh:
-            print(f"init-from {path}: it has no camera head; the camera head "
-                  f"({len(fresh)} tensors) starts from its initialisation", file=sys.stderr)
+            logger.info("init-from %s: it has no camera head; the camera head (%d tensors) starts from its "
+                        "initialisation", path, len(fresh))
         load_state_strict(self.model, state, path)
 
     def _truncate_log(self, iteration: int) -> None:

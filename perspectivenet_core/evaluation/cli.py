@@ -24,6 +24,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import configure_cli_logging
 from .evaluator import PROTOCOLS, EvalConfig, evaluate
 from .omni3d_protocol import Omni3DFilter
 from .predictions import category_resolver, read_predictions, write_predictions
@@ -138,6 +139,7 @@ def run(args: argparse.Namespace) -> dict:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    configure_cli_logging()
     try:
         report = run(args)
     except KeyboardInterrupt:

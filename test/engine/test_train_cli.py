@@ -15,6 +15,11 @@ from perspectivenet_core.predictor import Predictor
 CONFIG = "preset: tiny\nmax_iters: 4\nlr_steps: [2, 3]\ncheckpoint_every: 2\neval_every: 2\nflip_prob: 0.5\n"
 
 
+def _trainer_log(caplog) -> str:
+    """The trainer's log records (the CLI shows them on stderr: test_cli_logging.py)."""
+    return "\n".join(r.getMessage() for r in caplog.records if r.name == "perspectivenet_core.engine.trainer")
+
+
 def _log(run):
     return [json.loads(line) for line in (run / "log.jsonl").read_text().splitlines()]
 
@@ -112,7 +117,7 @@ def test_init_from_bad_checkpoints_are_one_line_errors_naming_the_file(synth_jso
     assert "model.safetensors" in err and "shape mismatch" in err
 
 
-def test_init_from_may_add_a_camera_head_and_nothing_else(synth_json, tmp_path, capsys):
+def test_init_from_may_add_a_camera_head_and_nothing_else(synth_json, tmp_path, capsys, caplog):
     """A detector trained without the camera head can learn the camera in a fine-tune (the shipped
     model's last stage); every other tensor must still fit, and the head cannot be dropped.
     """
@@ -128,8 +133,9 @@ def test_init_from_may_add_a_camera_head_and_nothing_else(synth_json, tmp_path, 
     cam.write_text("preset: tiny\nmax_iters: 1\nlr_steps: []\nwarmup_iters: 0\nlr: 1.0e-12\n"
                    "model:\n  camera_head: true\n")
     capsys.readouterr()
+    caplog.clear()
     assert main(common + ["--config", str(cam), "--out", str(tmp_path / "b"), "--init-from", str(source)]) == 0
-    assert "has no camera head; the camera head (4 tensors) starts from its initialisation" in capsys.readouterr().err
+    assert "has no camera head; the camera head (4 tensors) starts from its initialisation" in _trainer_log(caplog)
     tuned, tuned_meta = load_checkpoint(tmp_path / "b" / "model.safetensors")
     assert tuned_meta.config["camera_head"]
     added = sorted(set(tuned) - set(weights))
@@ -149,7 +155,7 @@ def test_init_from_may_add_a_camera_head_and_nothing_else(synth_json, tmp_path, 
     assert "shape mismatch" in capsys.readouterr().err
 
 
-def test_init_partial_starts_an_ablation_row_from_the_full_models_weights(synth_json, tmp_path, capsys):
+def test_init_partial_starts_an_ablation_row_from_the_full_models_weights(synth_json, tmp_path, capsys, caplog):
     """S6 has no perspective branch: from the full model its branch tensors are dropped, its offset
     head starts fresh, everything shared is the full model's.
     """
@@ -170,7 +176,7 @@ def test_init_partial_starts_an_ablation_row_from_the_full_models_weights(synth_
     assert "unexpected" in capsys.readouterr().err  # without init_partial: an error, as before
     path.write_text(json.dumps(dict(row, init_partial=True)))
     assert main(common + ["--config", str(path), "--out", str(tmp_path / "s6"), "--init-from", str(source)]) == 0
-    assert "(partial): " in capsys.readouterr().err
+    assert "(partial): " in _trainer_log(caplog)
     tuned, _ = load_checkpoint(tmp_path / "s6" / "model.safetensors")
     shared = set(tuned) & set(weights)
     assert any(k.startswith("roi_heads.pp_") for k in weights) and not any(k.startswith("roi_heads.pp_") for k in tuned)

@@ -20,6 +20,7 @@ import os
 import sys
 from pathlib import Path
 
+from ... import configure_cli_logging
 from .config import SynthConfig
 
 JSON_NAME = "synthrooms"
@@ -131,6 +132,7 @@ def _records(args, config: SynthConfig, out: Path):
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    configure_cli_logging()
     if args.stats is not None:
         if args.out is not None or args.num is not None:
             parser.error("--stats reads a data set; it does not take --out or --num")
