@@ -11,3 +11,16 @@ __version__ = "0.1.0"
 #: detector executables; a value already in the environment is kept (raise it for max_image_side > 8192).
 OPENCV_MAX_IMAGE_PIXELS = 8192 * 8192
 os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(OPENCV_MAX_IMAGE_PIXELS))
+
+
+def configure_cli_logging() -> None:
+    """Show the core's INFO messages on stderr, as plain lines; for the command-line programs' ``main``.
+
+    The library only logs (``logging.getLogger(__name__)`` per module) and configures nothing: a
+    program embedding it routes or silences ``perspectivenet_core``'s records itself. A program that
+    has configured logging already keeps its handlers (``logging.basicConfig`` adds none then).
+    """
+    import logging
+
+    logging.basicConfig(format="%(message)s")
+    logging.getLogger(__name__).setLevel(logging.INFO)

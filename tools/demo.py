@@ -85,14 +85,13 @@ def extract_overlays(bag: Path, out_dir: Path, count: int) -> list[Path]:
 
     from perspectivenet_core.data.bag import image_from_msg
 
-    # (rosbags reads every topic when none matches: filter by topic here too)
-    stamps = [t for topic, _, t, _ in iter_messages(bag, [OVERLAY_TOPIC], deserialize=False) if topic == OVERLAY_TOPIC]
+    stamps = [t for _, _, t, _ in iter_messages(bag, [OVERLAY_TOPIC], deserialize=False)]
     if not stamps or count <= 0:
         return []
     picks = {int(i) for i in np.unique(np.linspace(0, len(stamps) - 1, min(count, len(stamps))).round())}
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    overlays = (msg for topic, _, _, msg in iter_messages(bag, [OVERLAY_TOPIC]) if topic == OVERLAY_TOPIC)
+    overlays = (msg for _, _, _, msg in iter_messages(bag, [OVERLAY_TOPIC]))
     for i, msg in enumerate(overlays):
         if i in picks:
             path = out_dir / f"overlay_{i:03d}.png"
@@ -214,8 +213,9 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
     """Reference 2D boxes of our classes (``N/detections.json``) found by a same-class detection.
 
     Detections by decreasing score take the unmatched same-class reference box of highest 2D
-    IoU ≥ :data:`REFERENCE_IOU`; names outside our classes (e.g. NYU's "refridgerator") are not
-    counted. ``pitch_deg`` None: the model's camera.
+    IoU ≥ :data:`REFERENCE_IOU` (the evaluation's matching, matching.match_same_class); names
+    outside our classes (e.g. NYU's "refridgerator") are not counted. ``pitch_deg`` None: the
+    model's camera.
 
     Returns:
         {"reference_boxes", "found", "detections", "per_photo": [{"photo", "reference_boxes", "found",
@@ -225,6 +225,8 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
     import torch
     from torchvision.ops import box_iou
 
+    from perspectivenet_core.evaluation.matching import match_same_class
+
     per_photo = []
     pitch = None if pitch_deg is None else float(np.radians(pitch_deg))
     for d in sorted(p for p in folder.iterdir() if (p / "img.jpg").is_file() and (p / "detections.json").is_file()):
@@ -232,16 +234,13 @@ def reference_matches(folder: Path, predictor, pitch_deg: float | None = None) -
         bgr = cv2.imread(str(d / "img.jpg"))
         dets = predictor.predict(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), np.loadtxt(d / "cam_K.txt").reshape(3, 3),
                                  pitch=pitch, roll=None if pitch is None else 0.0)
-        found, taken = 0, set()
+        found = 0
         if refs and len(dets):
             iou = box_iou(torch.as_tensor(dets.boxes2d, dtype=torch.float64),
                           torch.tensor([r["bbox"] for r in refs], dtype=torch.float64)).numpy()
-            for i in np.argsort(-dets.scores, kind="stable"):
-                same = [j for j, r in enumerate(refs) if r["class"] == dets.class_names[i] and j not in taken
-                        and iou[i, j] >= REFERENCE_IOU]
-                if same:
-                    taken.add(max(same, key=lambda j: iou[i, j]))
-                    found += 1
+            matched = match_same_class(iou, dets.scores, np.array(dets.class_names),
+                                       np.array([r["class"] for r in refs]), REFERENCE_IOU)
+            found = int((matched >= 0).sum())
         per_photo.append({"photo": d.name, "reference_boxes": len(refs), "found": found, "detections": len(dets)})
     return {"reference_boxes": sum(p["reference_boxes"] for p in per_photo),
             "found": sum(p["found"] for p in per_photo),
@@ -262,8 +261,7 @@ def model_sha256(path: str | Path) -> str:
 def _busiest_overlay(summary: dict) -> str:
     """Of the overlays written, the one of the frame with the most detections (the first on ties)."""
     bag = Path(summary["overlays"][0]).parents[1] / "bag"
-    counts = [count_detections(msg) for topic, _, _, msg in iter_messages(bag, [replay_tool.MARKERS_TOPIC])
-              if topic == replay_tool.MARKERS_TOPIC]
+    counts = [count_detections(msg) for _, _, _, msg in iter_messages(bag, [replay_tool.MARKERS_TOPIC], required=True)]
     by_frame = {int(Path(p).stem.split("_")[-1]): p for p in summary["overlays"]}
     return by_frame[max(by_frame, key=lambda i: (counts[i] if i < len(counts) else 0, -i))]
 
