@@ -110,28 +110,71 @@ class SceneDataset(torch.utils.data.Dataset):
         return len(self.records)
 
     def __getitem__(self, index: int) -> tuple[Tensor, dict[str, Tensor]]:
+        rng = self._rng(index)
+        target, flip = self._target(index, rng)
+        chw = self.image(index, flip=flip)
+        if self._photometric is not None and rng.random() < self.photometric:
+            with torch.random.fork_rng(devices=[]):  # the draws follow (seed, epoch, index), as the rest
+                torch.manual_seed(int(rng.integers(2**62)))
+                chw = self._photometric(chw)
+        return chw.float().div_(255.0), target
+
+    def target(self, index: int) -> tuple[dict[str, Tensor], bool]:
+        """Item ``index``'s target and whether it is mirrored, as ``self[index]`` draws them, without its pixels.
+
+        A feature cache pairs it with the stored trunk output of the image (or of its mirror image).
+        """
+        return self._target(index, self._rng(index))
+
+    def image(self, index: int, *, flip: bool) -> Tensor:
+        """Item ``index``'s pixels, mirrored if ``flip`` and resized to ``short_side``: uint8 ``Tensor[3, H, W]``.
+
+        No photometric transform: that is drawn per sample in ``self[index]``.
+        """
         rec = self.records[index]
         image = rec.load_image(self.root)
         if image.shape != (rec.height, rec.width, 3) or image.dtype != np.uint8:
             raise ValueError(f"image {rec.image_id}: pixels are {image.dtype} {image.shape}, "
                              f"the record says ({rec.height}, {rec.width}, 3) uint8")
+        if flip:
+            image = image[:, ::-1]
+        new_w, new_h = self.output_size(index)
+        if (new_w, new_h) != (rec.width, rec.height):
+            interp = cv2.INTER_AREA if new_w < rec.width else cv2.INTER_LINEAR
+            image = cv2.resize(np.ascontiguousarray(image), (new_w, new_h), interpolation=interp)
+        return torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1)))
+
+    def output_size(self, index: int) -> tuple[int, int]:
+        """``(width, height)`` of item ``index``'s image as this dataset returns it (after ``short_side``)."""
+        rec = self.records[index]
+        if self.short_side is None:
+            return rec.width, rec.height
+        s = self.short_side / min(rec.height, rec.width)
+        return max(1, round(rec.width * s)), max(1, round(rec.height * s))
+
+    def _rng(self, index: int) -> np.random.Generator:
+        return np.random.default_rng((self.seed, self.epoch, index))
+
+    def _target(self, index: int, rng: np.random.Generator) -> tuple[dict[str, Tensor], bool]:
+        """The target of item ``index`` (draws the flip and the box jitter from ``rng``, in that order)."""
+        rec = self.records[index]
         n = len(rec.objects)
         K = np.asarray(rec.K, dtype=np.float64)
         pitch, roll = float(rec.pitch), float(rec.roll)
         boxes = np.array([o.box2d for o in rec.objects], dtype=np.float64).reshape(n, 4)
         boxes3d = np.array([o.box3d for o in rec.objects], dtype=np.float64).reshape(n, 7)
         points = np.array([o.points for o in rec.objects], dtype=np.float64).reshape(n, 9, 2)
-        rng = np.random.default_rng((self.seed, self.epoch, index))
         flip, jitter = rng.random() < self.flip_prob, rng.uniform(-1.0, 1.0, (n, 4))
 
         if flip:
-            image = np.ascontiguousarray(image[:, ::-1])
             K, roll_t, boxes3d, boxes, points = flip_annotation(rec.width, K, roll, boxes3d, boxes, points)
             roll = float(np.asarray(roll_t).reshape(-1)[0])
-        if self.short_side is not None:
-            image, K, boxes, points = _resize(image, K, boxes, points, self.short_side)
+        width, height = self.output_size(index)
+        if (width, height) != (rec.width, rec.height):
+            sx, sy = width / rec.width, height / rec.height
+            K, boxes, points = scale_intrinsics(K, sx, sy), scale_points(boxes, sx, sy), scale_points(points, sx, sy)
         if self.box_jitter > 0 and n:
-            boxes = _jitter(boxes, jitter * self.box_jitter, image.shape[1], image.shape[0])
+            boxes = _jitter(boxes, jitter * self.box_jitter, width, height)
 
         target = {
             "boxes": torch.as_tensor(boxes, dtype=torch.float32),
@@ -145,25 +188,7 @@ class SceneDataset(torch.utils.data.Dataset):
             "visibility": torch.tensor([float(o.visibility) for o in rec.objects], dtype=torch.float32),
             "image_id": torch.tensor(int(rec.image_id), dtype=torch.int64),
         }
-        chw = torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1)))
-        if self._photometric is not None and rng.random() < self.photometric:
-            with torch.random.fork_rng(devices=[]):  # the draws follow (seed, epoch, index), as the rest
-                torch.manual_seed(int(rng.integers(2**62)))
-                chw = self._photometric(chw)
-        return chw.float().div_(255.0), target
-
-
-def _resize(image: np.ndarray, K: np.ndarray, boxes: np.ndarray, points: np.ndarray, short_side: int):
-    """Resize so that the short side is ``short_side``; scale K, boxes and points to match."""
-    h, w = image.shape[:2]
-    s = short_side / min(h, w)
-    new_w, new_h = max(1, round(w * s)), max(1, round(h * s))
-    if (new_w, new_h) == (w, h):
-        return image, K, boxes, points
-    sx, sy = new_w / w, new_h / h
-    interp = cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR
-    image = cv2.resize(image, (new_w, new_h), interpolation=interp)
-    return image, scale_intrinsics(K, sx, sy), scale_points(boxes, sx, sy), scale_points(points, sx, sy)
+        return target, bool(flip)
 
 
 def _jitter(boxes: np.ndarray, fractions: np.ndarray, width: int, height: int) -> np.ndarray:

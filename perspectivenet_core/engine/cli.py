@@ -28,7 +28,7 @@ from ..categories import CLASSES
 from ..checkpoint import CheckpointError
 from .config import PRESETS, TrainConfig, load_train_config
 from ..device import resolve_device
-from .distributed import DistInfo, init_distributed, shutdown_distributed
+from .distributed import DistInfo, barrier, init_distributed, shutdown_distributed
 from .runlock import FolderBusyError, hold_lock
 from .trainer import STATE_FILE, Trainer
 
@@ -95,6 +95,14 @@ def build_trainer(cfg: TrainConfig, data: Path, out: Path, *, device: torch.devi
         centres = template_centres(records, cfg.model.num_templates, cfg.model.template_range, seed=cfg.seed)
         model.roi_heads.pp_predictor.init_templates(torch.as_tensor(centres, dtype=torch.float32))
     model = model.to(device)
+    if cfg.feature_cache is not None:  # rank 0 builds (or finishes) the cache, the others then open it
+        from .feature_cache import CachedSceneDataset, ensure_feature_cache
+
+        cache = ensure_feature_cache(cfg.feature_cache, train_set, model, cfg.model) if info.is_main else None
+        barrier(info)
+        if cache is None:
+            cache = ensure_feature_cache(cfg.feature_cache, train_set, model, cfg.model, build=False)
+        train_set = CachedSceneDataset(train_set, cache)
     hook = None
     if val is not None:
         val_records = read_dataset(val)

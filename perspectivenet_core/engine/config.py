@@ -37,9 +37,17 @@ class TrainConfig:
     batch_size: int = 4  # GLOBAL batch: images per optimizer step over all processes
     images_per_forward: int | None = None  # forward chunk per process (gradient accumulation); None: all at once
     num_workers: int = 0  # DataLoader workers per process
+    # train from the frozen trunk's stored outputs instead of images (needs model.frozen_trunk; only the flip and
+    # box jitter augment, from the stored mirror images): None = from images; "auto" = a folder under
+    # $PN_CACHE/features/ named by the cache's key (built on first use); or a folder (built if empty, refused if
+    # built for another trunk, weights file, image set or input size). engine/feature_cache.py
+    feature_cache: str | None = None
     # --- optimiser: SGD with momentum (or AdamW), linear warm-up, step decays ---
     optimizer: str = "sgd"  # "sgd" (the paper's) or "adamw" (betas (momentum, 0.999))
-    lr: float = 0.02  # base learning rate for the global batch
+    lr: float = 0.02  # base learning rate for the global batch (of every parameter, unless pretrained_lr)
+    # base learning rate of the pretrained parameters that train (those backbone_weights filled), with the same
+    # warm-up and decays; None: lr. New layers start from random weights and want a higher rate than these.
+    pretrained_lr: float | None = None
     momentum: float = 0.9  # SGD momentum / AdamW beta1
     weight_decay: float = 1e-4
     max_iters: int = 3000  # total optimizer steps
@@ -79,8 +87,33 @@ class TrainConfig:
             problems.append(f"lr must be > 0; got {self.lr}")
         if self.checkpoint_every < 1:
             problems.append(f"checkpoint_every must be >= 1; got {self.checkpoint_every}")
+        problems += self._contradictions()
         if problems:
             raise ValueError("invalid TrainConfig: " + "; ".join(problems))
+
+    def _contradictions(self) -> list[str]:
+        """Options that cannot hold together (feature cache, frozen trunk, pretrained rate), each naming both."""
+        problems = []
+        if self.feature_cache is not None:
+            if not self.model.frozen_trunk:
+                problems.append(f"feature_cache={self.feature_cache!r} needs model.frozen_trunk=True (a trunk that "
+                                "trains changes its outputs every step); got frozen_trunk=False")
+            if self.photometric > 0:
+                problems.append(f"feature_cache={self.feature_cache!r} contradicts photometric={self.photometric}: "
+                                "cached trunk outputs cannot be recoloured, blurred or compressed (use photometric=0, "
+                                "or put the variation into the renders)")
+            if not self.feature_cache:
+                problems.append("feature_cache must be None, 'auto' or a folder; got ''")
+        if self.pretrained_lr is not None:
+            if self.pretrained_lr <= 0:
+                problems.append(f"pretrained_lr must be > 0 or None; got {self.pretrained_lr}")
+            if self.model.backbone_weights is None:
+                problems.append(f"pretrained_lr={self.pretrained_lr} contradicts model.backbone_weights=None: "
+                                "no parameter is pretrained")
+            elif self.model.frozen_trunk:
+                problems.append(f"pretrained_lr={self.pretrained_lr} contradicts model.frozen_trunk=True: "
+                                "no pretrained parameter trains")
+        return problems
 
     # ----------------------------------------------------------------- presets
     @classmethod

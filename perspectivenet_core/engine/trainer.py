@@ -37,6 +37,8 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Dataset
 
 from ..checkpoint import load_checkpoint, load_state_strict, make_provenance, save_checkpoint
+from ..model.backbone import pretrained_prefix
+from ..model.trunk_features import TrunkFeatures
 from .config import TrainConfig
 from .distributed import (
     DistInfo, IterationBatchSampler, all_gather_ints, all_reduce_mean, barrier, epoch_permutation,
@@ -115,12 +117,39 @@ class TrainResult:
     losses: list[dict[str, float]]  # the logged values of the steps run in this call
 
 
+def param_groups(cfg: TrainConfig, model: nn.Module) -> list[dict[str, Any]]:
+    """The trainable parameters as optimizer groups, each with its ``lr_scale`` (of ``cfg.lr_at``).
+
+    One group (scale 1) unless ``cfg.pretrained_lr``: then the new parameters (scale 1) and the
+    pretrained ones that train (those ``backbone_weights`` filled; scale ``pretrained_lr / lr``).
+    """
+    named = [(name, p) for name, p in model.named_parameters() if p.requires_grad]
+    prefix = pretrained_prefix(cfg.model)
+    if cfg.pretrained_lr is None or prefix is None:
+        return [{"params": [p for _, p in named], "lr_scale": 1.0}]
+    pretrained = [p for name, p in named if name.startswith(prefix)]
+    if not pretrained:
+        raise ValueError(f"pretrained_lr={cfg.pretrained_lr}: no trainable parameter under {prefix!r} "
+                         "(is the whole trunk frozen?)")
+    new = [p for name, p in named if not name.startswith(prefix)]
+    return [{"params": new, "lr_scale": 1.0}, {"params": pretrained, "lr_scale": cfg.pretrained_lr / cfg.lr}]
+
+
 def make_optimizer(cfg: TrainConfig, model: nn.Module) -> torch.optim.Optimizer:
-    """SGD with momentum, or AdamW, over the trainable parameters (lr set per step by ``cfg.lr_at``)."""
-    params = [p for p in model.parameters() if p.requires_grad]
+    """SGD with momentum, or AdamW, over the trainable parameters (lr set per step and group by ``cfg.lr_at``)."""
+    groups = param_groups(cfg, model)
+    for group in groups:
+        group["lr"] = cfg.lr_at(0) * group["lr_scale"]
     if cfg.optimizer == "adamw":
-        return torch.optim.AdamW(params, lr=cfg.lr_at(0), betas=(cfg.momentum, 0.999), weight_decay=cfg.weight_decay)
-    return torch.optim.SGD(params, lr=cfg.lr_at(0), momentum=cfg.momentum, weight_decay=cfg.weight_decay)
+        return torch.optim.AdamW(groups, lr=cfg.lr_at(0), betas=(cfg.momentum, 0.999), weight_decay=cfg.weight_decay)
+    return torch.optim.SGD(groups, lr=cfg.lr_at(0), momentum=cfg.momentum, weight_decay=cfg.weight_decay)
+
+
+def _inputs(part: list[tuple[Any, dict[str, Tensor], int]], device: torch.device) -> list[Tensor] | TrunkFeatures:
+    """A chunk's network input: its images, or its cached trunk outputs as one float32 batch."""
+    if isinstance(part[0][0], TrunkFeatures):
+        return TrunkFeatures.cat([x for x, _, _ in part]).to(device)
+    return [img.to(device) for img, _, _ in part]
 
 
 class Trainer:
@@ -252,7 +281,7 @@ class Trainer:
         cfg = self.cfg
         lr = cfg.lr_at(iteration)
         for group in self.optimizer.param_groups:
-            group["lr"] = lr
+            group["lr"] = lr * group.get("lr_scale", 1.0)  # (a train_state of before param groups has none)
         self.model.set_consistency_losses(iteration >= cfg.consistency_iter)
         self.optimizer.zero_grad(set_to_none=True)
         n = len(batch)
@@ -263,8 +292,7 @@ class Trainer:
             torch.manual_seed(sample_seed(cfg.seed, part[0][2], SAMPLING_STREAM))  # RPN / RoI sampling of this chunk
             sync = c0 + chunk >= n or not isinstance(self.net, DistributedDataParallel)
             with contextlib.nullcontext() if sync else self.net.no_sync():  # type: ignore[union-attr]
-                losses = self.net([img.to(self.device) for img, _, _ in part],
-                                  [_to(t, self.device) for _, t, _ in part])
+                losses = self.net(_inputs(part, self.device), [_to(t, self.device) for _, t, _ in part])
                 total = sum(losses.values())
                 (total * (len(part) / n)).backward()
             for k, v in losses.items():

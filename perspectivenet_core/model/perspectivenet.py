@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
+from torchvision.models.detection.image_list import ImageList
 from torchvision.models.detection.rpn import RegionProposalNetwork, RPNHead
 from torchvision.models.detection.transform import GeneralizedRCNNTransform
 from torchvision.ops import MultiScaleRoIAlign, box_iou
@@ -24,6 +25,7 @@ from .coder import BinResidualCoder
 from .config import LossConfig, ModelConfig
 from .heads import Box3dPredictor, CameraHead, Fusion, HeatmapBranch, TemplatePredictor
 from .roi_heads import LossSwitches, PerspectiveRoIHeads
+from .trunk_features import TrunkFeatures
 
 #: Target keys the training forward reads (SceneDataset's layout).
 TARGET_KEYS = ("boxes", "labels", "boxes3d", "points", "K", "pitch", "roll", "ignore")
@@ -91,12 +93,14 @@ class PerspectiveNet(nn.Module):
         """
         self.roi_heads.consistency_enabled = bool(enabled)
 
-    def forward(self, images: list[Tensor], targets: list[dict[str, Tensor]] | None = None,
+    def forward(self, images: list[Tensor] | TrunkFeatures, targets: list[dict[str, Tensor]] | None = None,
                 cameras: list[dict[str, Tensor | None]] | None = None):
         """Losses (training) or detections (eval) of a batch of images.
 
         Args:
-            images (list[Tensor[3, H, W]]): float in [0, 1].
+            images (list[Tensor[3, H, W]]): float in [0, 1]; or, for a model with a frozen trunk, the
+                trunk's outputs of those images (:class:`TrunkFeatures`, e.g. from a feature cache):
+                the rest of the network then runs as it would after its transform and trunk.
             targets (list[dict]): training only; SceneDataset keys ("boxes" (N, 4) px, "labels" (N) 1..C,
                 "boxes3d" (N, 7) L, "points" (N, 9, 2) px, "K" (3, 3), "pitch", "roll" (), "ignore" (N)).
             cameras (list[dict]): eval only; per image "K" (3, 3) and "pitch" / "roll" (Tensor () or None:
@@ -106,10 +110,14 @@ class PerspectiveNet(nn.Module):
             training: dict of weighted losses ``loss_*``; eval: per image dict "boxes" (N, 4), "labels" (N),
             "scores" (N), "points" (N, 9, 2) px of the input image, "boxes3d" (N, 7) in L, "pitch", "roll" ().
         """
-        if not isinstance(images, (list, tuple)) or not all(isinstance(i, Tensor) and i.dim() == 3 for i in images):
-            raise ValueError("PerspectiveNet expects images as a list of Tensor[3, H, W]")
-        sizes = [tuple(img.shape[-2:]) for img in images]
-        image_list, _ = self.transform(list(images))
+        if isinstance(images, TrunkFeatures):
+            image_list, sizes, trunk = self._cached_inputs(images)
+        elif isinstance(images, (list, tuple)) and all(isinstance(i, Tensor) and i.dim() == 3 for i in images):
+            sizes = [tuple(img.shape[-2:]) for img in images]
+            image_list, _ = self.transform(list(images))
+            trunk = None
+        else:
+            raise ValueError("PerspectiveNet expects images as a list of Tensor[3, H, W] or TrunkFeatures")
         scales = [(new[1] / old[1], new[0] / old[0]) for new, old in zip(image_list.image_sizes, sizes)]
         if self.training:
             if targets is None or len(targets) != len(images):
@@ -127,7 +135,7 @@ class PerspectiveNet(nn.Module):
                 cams.append({"K": scale_intrinsics(c["K"].to(torch.float32), sx, sy),
                              "pitch": c.get("pitch"), "roll": c.get("roll")})
 
-        features = self.backbone(image_list.tensors)
+        features = self.backbone(image_list.tensors) if trunk is None else self.backbone.from_trunk_features(trunk)
         losses: dict[str, Tensor] = {}
         if self.camera_head is not None:
             cam_out = self.camera_head(features["pool"])
@@ -159,6 +167,16 @@ class PerspectiveNet(nn.Module):
             det["points"] = scale_points(det["points"], 1 / sx, 1 / sy)
             det["pitch"], det["roll"] = c["pitch"].detach(), c["roll"].detach()
         return detections
+
+    def _cached_inputs(self, feats: TrunkFeatures) -> tuple[ImageList, list[tuple[int, int]], list[Tensor]]:
+        """What the transform and the trunk would have given: an ImageList of the padded size, sizes, maps."""
+        if not callable(getattr(self.backbone, "from_trunk_features", None)):
+            raise ValueError(f"TrunkFeatures input needs a trunk + FPN backbone (EfficientNet-Lite); "
+                             f"this model's backbone is {type(self.backbone).__name__}")
+        n = len(feats)
+        # The RPN's anchors read only the padded batch's shape, dtype and device: no pixels are needed.
+        shell = feats.levels[0].new_empty((n, 3, *feats.padded_size))
+        return ImageList(shell, [tuple(feats.resized_size)] * n), [tuple(feats.image_size)] * n, feats.levels
 
     def _prepare_targets(self, targets: list[dict[str, Tensor]], scales: list[tuple[float, float]]):
         """Targets in resized pixels (ignored objects labelled −1), RPN targets and cameras."""
