@@ -43,7 +43,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import shlex
 import shutil
 import subprocess
@@ -159,9 +158,10 @@ def export_shipped(src: Path, dst: Path, *, max_mb: float | None = MAX_MODEL_MB)
 
 
 def default_cache() -> Path:
-    """``$PN_CACHE``, else ``~/.cache/perspectivenet``."""
-    env = os.environ.get("PN_CACHE")
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "perspectivenet"
+    """``$PN_CACHE``, else ``~/.cache/perspectivenet`` (the core's rule: feature caches live there too)."""
+    from perspectivenet_core.engine.feature_cache import default_cache_root
+
+    return default_cache_root()
 
 
 class Recipe:
