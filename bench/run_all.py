@@ -14,6 +14,8 @@ the ratios each benchmark measures against its baseline in the same run:
   the shipped model;
 - ``bench_synth``: SynthRooms generation speed; ``bench_eval``: evaluation speed (IoU vs shapely).
 - ``bench_transport``: raw frames received between two processes per Fast DDS set-up (the README's table).
+- ``bench_train_step``: a training step of today's recipe against a frozen trunk from images and from
+  the feature cache (same batch, alternated), and the cache's size and build time per image.
 
 A benchmark that fails is recorded with its error and the others still run; the exit
 status is then 1.
@@ -41,6 +43,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "bench_synth": ["--scenes", "4"],
     "bench_eval": ["--repeat", "1"],
     "bench_transport": ["--frames", "20"],
+    "bench_train_step": ["--steps", "3", "--scenes", "8", "--threads", "2"],
 }
 
 
