@@ -44,17 +44,18 @@ train-default: $(STAMP)
 	$(VENV)/bin/python tools/recipe.py --device $(DEVICE)
 	$(MAKE) results
 
-# The equal-length comparison behind the default model (README "Choosing the default model"):
+# The equal-length comparison behind the default model (docs/model-selection.md):
 # four 500-iteration runs in $$PN_CACHE/short/, their validation reports, docs/results/short_runs.md.
 short-runs: $(STAMP)
 	$(VENV)/bin/python tools/short_runs.py
 
-# The paper's ablation study on one protocol (README "Ablations"): ABLATION_ARGS e.g. --init FILE --device cuda.
+# The paper's ablation study on one protocol (docs/ablations.md): ABLATION_ARGS e.g. --init FILE --device cuda.
 ablations: $(STAMP)
 	$(VENV)/bin/python tools/ablations.py $(ABLATION_ARGS)
 
 # The shipped model's sample-bag figures (docs/results/sample_bag.json, the regression
-# test's reference) and the README figure (docs/overlay.png).
+# test's reference), the README figure (docs/overlay.png) and the generated tables of
+# docs/results.md and README.md (tools/results_tables.py, from the reports in docs/results/).
 results: $(STAMP)
 	$(VENV)/bin/python tools/demo.py --through direct --out $(DEMO_OUT)/results --record-results
 

@@ -3,7 +3,7 @@
 Prints one JSON object: for each set-up, frames received of ``--frames`` sent at ``--rate`` Hz by
 a publisher process to a subscriber process (both ``qos_profile_sensor_data``, best effort),
 640×480 rgb8 and, for the defaults and the shipped profile, 1920×1080. The set-ups are the
-README's table ("Raw frames between processes"): the defaults, shared memory only and UDP only
+table of docs/ros.md ("Raw frames between processes"): the defaults, shared memory only and UDP only
 (``FASTDDS_BUILTIN_TRANSPORTS``), a 16 MB shared-memory segment in one process only (the
 subscriber's, then the publisher's), and the shipped ``fastdds_large_frames.xml`` in both.
 

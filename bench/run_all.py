@@ -13,7 +13,7 @@ the ratios each benchmark measures against its baseline in the same run:
 - ``bench_node``: the node's overhead per frame and replay throughput (node vs direct), with
   the shipped model;
 - ``bench_synth``: SynthRooms generation speed; ``bench_eval``: evaluation speed (IoU vs shapely).
-- ``bench_transport``: raw frames received between two processes per Fast DDS set-up (the README's table).
+- ``bench_transport``: raw frames received between two processes per Fast DDS set-up (the table in docs/ros.md).
 
 A benchmark that fails is recorded with its error and the others still run; the exit
 status is then 1.

@@ -6,7 +6,7 @@ default best-effort QoS: the sender's shared-memory segment (512 KB) is smaller 
 :func:`use_large_frame_profile` points Fast DDS at it, unless the user already chose a profile,
 a transport set or another RMW; it must run before ``rclpy.init`` (Fast DDS reads the variable
 when the process creates its first participant). The camera driver's process needs the same
-variable (the README says how).
+variable (docs/ros.md says how).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The paper's ablation study (Table 3 and §4.4) on one protocol (README "Ablations").
+"""The paper's ablation study (Table 3 and §4.4) on one protocol (docs/ablations.md).
 
     .venv/bin/python tools/ablations.py [--cache DIR] [--init CHECKPOINT] [--iters 600] [--config FILE]
         [--parallel 2] [--device cpu|cuda] [--table-only]            # = make ablations

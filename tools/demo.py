@@ -15,7 +15,8 @@ replayed through the detector node over DDS (perspectivenet-replay's ``--through
 
 ``--frames N`` replays only the first N frames (copied raw into ``OUT/input_bag``).
 ``--record-results`` also writes the figures to ``docs/results/sample_bag.json`` (the
-regression test's reference, quoted in the README) and one overlay to ``docs/overlay.png``.
+regression test's reference), one overlay to ``docs/overlay.png``, and re-renders the generated
+tables of ``docs/results.md`` and ``README.md`` (``tools/results_tables.py``).
 
 Real images (``--real``): the five SUN RGB-D photos of ``../shared/data/sunrgbd_samples/N/``
 (``img.jpg``, ``cam_K.txt``) are written into a JPEG bag with their K and replayed
@@ -45,6 +46,8 @@ from perspectivenet_ros import replay as replay_tool
 from perspectivenet_ros.model import has_camera_head
 from perspectivenet_ros.recorder import EVAL_SUFFIX, BagRecorder, evaluate_bag
 from perspectivenet_ros.runners import OVERLAY_TOPIC
+
+import results_tables  # tools/results_tables.py, beside this file
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE_BAG = REPO / "data" / "sample_bag"
@@ -326,7 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pitch-deg", type=float, default=None,
                    help="--real: fix the camera pitch (default: the model's learned camera)")
     p.add_argument("--record-results", action="store_true",
-                   help="write docs/results/sample_bag.json and docs/overlay.png (make results)")
+                   help="write docs/results/sample_bag.json, docs/overlay.png and the generated tables (make results)")
     return p
 
 
@@ -349,6 +352,8 @@ def main(argv: list[str] | None = None) -> int:
                                  score_threshold=args.score_threshold, overlays=overlays)
             if args.record_results:
                 record_results(summary)
+                for path in results_tables.write_tables():  # the generated tables quote sample_bag.json
+                    print(f"[demo] rewrote the generated tables in {path}", flush=True)
     except (BagError, FileNotFoundError, ValueError) as error:  # ParameterError is a ValueError
         print(f"demo: error: {error}", file=sys.stderr)
         return 2

@@ -35,7 +35,7 @@ Steps (each prints the command it runs; every step may be rerun):
 ``CACHE`` is ``--cache``, else ``$PN_CACHE``, else ``~/.cache/perspectivenet``. ``--tiny``
 runs the same steps at toy scale (a few scenes at 128×96, the ``tiny`` preset, 2
 iterations; no model size limit) for tests; use it with a temporary ``--cache`` and ``--model-out`` /
-``--results-out`` outside the checkout. The sample-bag figures quoted in the README
+``--results-out`` outside the checkout. The sample-bag figures quoted in docs/results.md
 (``docs/results/sample_bag.json``) come from ``make results`` (tools/demo.py).
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Short training runs of equal length, side by side, on the validation split (README "Choosing the default model").
+"""Short training runs of equal length, side by side, on the validation split (docs/model-selection.md).
 
     .venv/bin/python tools/short_runs.py [--cache DIR] [--iters 500] [--parallel 2] [--table-only]
 

@@ -123,7 +123,7 @@ def test_shipped_model_estimates_its_own_camera():
         dets = predictor.predict(rec.load_image(), rec.K)  # no pitch/roll: the learned camera
         errors.append((abs(dets.pitch - rec.pitch), abs(dets.roll - rec.roll)))
     pitch_err, roll_err = np.degrees(np.mean(errors, 0))
-    # Measured when it shipped: 5.7° pitch, 2.5° roll over the 20 frames (README, Results).
+    # Measured when it shipped: 5.7° pitch, 2.5° roll over the 20 frames (docs/results.md).
     assert pitch_err < 8.0 and roll_err < 4.0, (pitch_err, roll_err)
 
 

@@ -160,7 +160,7 @@ def test_command_line_spellings_of_the_readme_parse_as_meant(graph, predictor, a
 
 
 def test_the_readmes_qos_override_spelling_sets_the_imu_subscription(graph, predictor):
-    """README: ``-r imu:=/camera/imu -p qos_overrides./camera/imu.subscription.reliability:=reliable``."""
+    """docs/ros.md: ``-r imu:=/camera/imu -p qos_overrides./camera/imu.subscription.reliability:=reliable``."""
     from rclpy.qos import ReliabilityPolicy
 
     args = ["--ros-args", "-r", "imu:=/camera/imu", "-p", "gravity_source:=imu",

@@ -2,9 +2,9 @@
 
 A camera-driver stand-in (``python -m perspectivenet_ros.testing``: sensor-data QoS, 640×480 rgb8,
 921,600 bytes a frame) and the ``detector`` executable run as two processes; this process only
-listens to the markers. The camera gets the shipped Fast DDS profile as the README tells a driver's
+listens to the markers. The camera gets the shipped Fast DDS profile as docs/ros.md tells a driver's
 process; the detector sets it itself. Without the profile most of these frames were lost (8 of 20
-at 5 Hz, measured; the README's table), so every one of the 20 must be answered here.
+at 5 Hz, measured; the table in docs/ros.md), so every one of the 20 must be answered here.
 """
 from __future__ import annotations
 
