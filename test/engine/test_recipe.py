@@ -65,7 +65,7 @@ def test_committed_configs_load_and_fine_tuning_fits_the_default_network(tmp_pat
         assert load_train_config(path).max_iters == lite.max_iters  # --iters scales them alike
     for path in sorted((REPO / "config" / "short_runs").glob("ft_*.yaml")):  # the diagnostic pair
         assert load_train_config(path).model == lite.model
-    alternative = load_train_config(REPO / "config" / "short_runs" / "camera_lr3e-4.yaml")  # docs/model-selection.md's other lr
+    alternative = load_train_config(REPO / "config" / "short_runs" / "camera_lr3e-4.yaml")  # model-selection.md
     assert alternative.lr == 3e-4 and dataclasses.replace(alternative, lr=default.lr) == default
 
 
