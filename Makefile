@@ -33,7 +33,7 @@ test: $(TEST_STAMP)
 # references) again under other kernels than this CPU's best: PyTorch's plain ones, then NumPy with
 # every optional (dispatched) CPU feature off. Another machine rounds differently; these must hold there.
 NPY_DISPATCHED = $$($(VENV)/bin/python -c "from numpy._core._multiarray_umath import __cpu_dispatch__ as d; print(' '.join(d))")
-test-kernels: $(STAMP)
+test-kernels: $(TEST_STAMP)
 	ATEN_CPU_CAPABILITY=default $(VENV)/bin/python -m pytest -q -m numerics test $(PYTEST_ARGS)
 	NPY_DISABLE_CPU_FEATURES="$(NPY_DISPATCHED)" $(VENV)/bin/python -m pytest -q -m numerics test $(PYTEST_ARGS)
 
