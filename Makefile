@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 PYTEST_ARGS ?=
 
-.PHONY: venv test test-kernels clean demo demo-real sample-bag train-default results bench short-runs ablations
+.PHONY: venv test test-kernels clean demo demo-real sample-bag train-default results bench short-runs ablations realism
 
 venv: $(STAMP)
 
@@ -73,6 +73,11 @@ ablations: $(STAMP)
 # docs/results.md and README.md (tools/results_tables.py, from the reports in docs/results/).
 results: $(STAMP)
 	$(VENV)/bin/python tools/demo.py --through direct --out $(DEMO_OUT)/results --record-results
+
+# How real SynthRooms objects look (docs/results.md "Realism of the renders"): 60 test scenes and the five
+# real photos through the ImageNet Lite0 and Lite2 classifiers; docs/results/realism.json and realism.md.
+realism: $(STAMP)
+	$(VENV)/bin/python tools/realism.py --out docs/results
 
 # Every benchmark in bench/ with small N; all figures in bench_results.json.
 bench: $(TEST_STAMP)

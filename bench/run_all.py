@@ -16,6 +16,8 @@ the ratios each benchmark measures against its baseline in the same run:
 - ``bench_transport``: raw frames received between two processes per Fast DDS set-up (the table in docs/ros.md).
 - ``bench_train_step``: a training step of today's recipe against a frozen trunk from images and from
   the feature cache (same batch, alternated), and the cache's size and build time per image.
+- ``bench_realism``: the share of SynthRooms objects and of real-photo boxes that ImageNet Lite0 and Lite2
+  recognise (``make realism`` at small N), and its cost.
 
 A benchmark that fails is recorded with its error and the others still run; the exit
 status is then 1.
@@ -44,6 +46,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "bench_eval": ["--repeat", "1"],
     "bench_transport": ["--frames", "20"],
     "bench_train_step": ["--steps", "3", "--scenes", "8", "--threads", "2"],
+    "bench_realism": ["--scenes", "6"],
 }
 
 
