@@ -30,12 +30,17 @@ test: $(TEST_STAMP)
 	$(VENV)/bin/python -m pytest -q test $(PYTEST_ARGS)
 
 # The tests whose results depend on floating-point kernels (marker `numerics`: training, shipped
-# references) again under other kernels than this CPU's best: PyTorch's plain ones, then NumPy with
-# every optional (dispatched) CPU feature off. Another machine rounds differently; these must hold there.
+# references) again under other kernels than this CPU's best, PyTorch's and NumPy's plain ones at once
+# (ATEN_CPU_CAPABILITY=default; NumPy with every optional, dispatched CPU feature off): another machine
+# rounds differently, and these must hold there. KERNELS=torch or KERNELS=numpy changes only one of them.
+KERNELS ?= both
 NPY_DISPATCHED = $$($(VENV)/bin/python -c "from numpy._core._multiarray_umath import __cpu_dispatch__ as d; print(' '.join(d))")
+KERNEL_ENV_torch = ATEN_CPU_CAPABILITY=default
+KERNEL_ENV_numpy = NPY_DISABLE_CPU_FEATURES="$(NPY_DISPATCHED)"
+KERNEL_ENV_both = $(KERNEL_ENV_torch) $(KERNEL_ENV_numpy)
 test-kernels: $(TEST_STAMP)
-	ATEN_CPU_CAPABILITY=default $(VENV)/bin/python -m pytest -q -m numerics test $(PYTEST_ARGS)
-	NPY_DISABLE_CPU_FEATURES="$(NPY_DISPATCHED)" $(VENV)/bin/python -m pytest -q -m numerics test $(PYTEST_ARGS)
+	@test -n '$(KERNEL_ENV_$(KERNELS))' || { echo "KERNELS must be torch, numpy or both, not '$(KERNELS)'"; exit 2; }
+	$(KERNEL_ENV_$(KERNELS)) $(VENV)/bin/python -m pytest -q -m numerics test $(PYTEST_ARGS)
 
 DEMO_OUT ?= demo_output
 DEVICE ?= auto

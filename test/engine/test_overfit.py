@@ -22,11 +22,11 @@ from engine_helpers import synth_set
 ITERS = 220
 MIN_VISIBILITY, MIN_SIDE_PX, MAX_TRUNCATION_PP = 0.5, 8.0, 0.05
 
-# What the fit must reach, chosen from how far it spread over 5 runs of this test (training seeds
-# 0, 1, 2 on AVX2 kernels; seed 0 under ATEN_CPU_CAPABILITY=default; seed 0 with NumPy's dispatched
-# kernels off). Two hundred steps amplify rounding differences into different end points, so one
-# object can end far from the rest (a stool at IoU 0.667 on one machine, 0.98 on another): the
-# criteria are medians with a margin, plus a floor every object must clear.
+# What the fit must reach, chosen from how far it spread over 6 runs of this test (training seeds
+# 0, 1, 2 on AVX2 kernels at one thread; seed 0 at two threads; seed 0 under ATEN_CPU_CAPABILITY=default;
+# seed 0 with NumPy's dispatched kernels off). Two hundred steps amplify rounding differences into
+# different end points, so one object can end far from the rest (a stool at IoU 0.667 on one
+# machine, 0.98 on another): the criteria are medians with a margin, plus a floor every object must clear.
 #: Final loss over first: measured 0.024-0.034 (6x margin).
 MAX_LOSS_RATIO = 0.2
 #: Median 2D IoU of the matched objects: measured 0.959-0.976 (an unfit model is near 0.5 or unmatched).
@@ -58,6 +58,7 @@ def _match(dets, objects):
 @pytest.mark.numerics
 @pytest.mark.slow
 def test_overfits_two_synthrooms_images(tmp_path):
+    torch.set_num_threads(2)  # the suite's longest test, run alone: both cores (the fixture restores one)
     data = synth_set(tmp_path / "data", seeds=(0, 1), size=(256, 192), num_objects=(2, 4))
     cfg = TrainConfig.from_dict(dict(
         optimizer="adamw", lr=2e-3, max_iters=ITERS, lr_steps=[int(0.8 * ITERS), int(0.9 * ITERS)], warmup_iters=20,
