@@ -39,7 +39,7 @@ KERNEL_ENV_torch = ATEN_CPU_CAPABILITY=default
 KERNEL_ENV_numpy = NPY_DISABLE_CPU_FEATURES="$(NPY_DISPATCHED)"
 KERNEL_ENV_both = $(KERNEL_ENV_torch) $(KERNEL_ENV_numpy)
 test-kernels: $(TEST_STAMP)
-	@test -n '$(KERNEL_ENV_$(KERNELS))' || { echo "KERNELS must be torch, numpy or both, not '$(KERNELS)'"; exit 2; }
+	@test -n "$(filter torch numpy both,$(KERNELS))" || { echo "KERNELS must be torch, numpy or both, not '$(KERNELS)'"; exit 2; }
 	$(KERNEL_ENV_$(KERNELS)) $(VENV)/bin/python -m pytest -q -m numerics test $(PYTEST_ARGS)
 
 DEMO_OUT ?= demo_output

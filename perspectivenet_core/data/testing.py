@@ -77,3 +77,32 @@ def _array_differences(a: np.ndarray, b: np.ndarray, atol: float, path: str) -> 
         n = int((a != b).sum()) if a.dtype == b.dtype else a.size
         return [f"{path}: {n} of {a.size} values differ (dtype {a.dtype} / {b.dtype})"]
     return []
+
+
+#: Decoded pixels of two renders of one scene (uint8 levels): the mean absolute difference allowed, and the
+#: fraction of pixel values allowed to differ by more than ``PIXEL_BIG``. NumPy's baseline kernels move a
+#: SynthRooms render (measured on the sample bag's first frames: mean 0.09-0.11 levels, 5 % of values by
+#: one or a few levels, 0.07-0.08 % by more than 8 where an edge pixel flips); PyTorch's do not.
+PIXEL_MEAN_TOL, PIXEL_BIG, PIXEL_BIG_FRACTION = 0.5, 8, 0.005
+
+
+def compressed_image_differences(a: Any, b: Any, *, path: str = "msg", mean_tol: float = PIXEL_MEAN_TOL,
+                                 big: int = PIXEL_BIG, big_fraction: float = PIXEL_BIG_FRACTION) -> list[str]:
+    """:func:`message_differences` of two ``sensor_msgs/CompressedImage`` with their pictures compared as pixels.
+
+    The JPEG bytes of a re-rendered frame differ as soon as one pixel does, so ``data`` is decoded and
+    compared within ``mean_tol`` (mean absolute difference, levels) and ``big_fraction`` (share of values
+    more than ``big`` levels apart); the header and format must be equal.
+    """
+    import cv2
+
+    out = message_differences(dataclasses.replace(a, data=np.zeros(0, np.uint8)),
+                              dataclasses.replace(b, data=np.zeros(0, np.uint8)), path=path)
+    x, y = (cv2.imdecode(np.asarray(m.data, np.uint8), cv2.IMREAD_UNCHANGED) for m in (a, b))
+    if x is None or y is None or x.shape != y.shape:
+        return out + [f"{path}.data: decodes to {None if x is None else x.shape} / {None if y is None else y.shape}"]
+    d = np.abs(x.astype(np.int16) - y.astype(np.int16))
+    if d.mean() > mean_tol or (d > big).mean() > big_fraction:
+        out.append(f"{path}.data: pixels differ by {d.mean():.3f} levels on average, {100 * (d > big).mean():.3f} % "
+                   f"by more than {big} (allowed {mean_tol}, {100 * big_fraction:g} %)")
+    return out

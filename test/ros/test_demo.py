@@ -16,7 +16,7 @@ import pytest
 
 from perspectivenet_core.categories import CLASSES
 from perspectivenet_core.data.bag import TOPIC_COMPRESSED, TOPIC_IMU, TOPIC_INFO, TOPIC_MARKERS, iter_messages, read_bag
-from perspectivenet_core.data.testing import FLOAT_ATOL, message_differences
+from perspectivenet_core.data.testing import compressed_image_differences, message_differences
 from perspectivenet_core.predictor import Predictor, default_checkpoint_path
 from perspectivenet_ros.runners import MARKERS_TOPIC, OVERLAY_TOPIC
 
@@ -58,16 +58,20 @@ def test_make_sample_bag_reproduces_the_shipped_frames(tmp_path):
 
     Not byte for byte: the ground-truth markers' floats come out of NumPy arithmetic whose last
     bits depend on the CPU's kernels (measured: edge and perspective-point coordinates 4e-16 to
-    9e-16 m apart between an AVX-512 and an AVX2 machine). Floats must agree within
-    ``FLOAT_ATOL`` (1e-9 m); topics, stamps, strings, integers and the image bytes exactly.
+    9e-16 m apart between an AVX-512 and an AVX2 machine), and NumPy's baseline kernels move the
+    render itself a little (``PIXEL_*`` in data.testing: mean 0.1 levels), so its JPEG bytes differ.
+    Floats must agree within ``FLOAT_ATOL`` (1e-9 m), pictures as decoded pixels; topics, stamps,
+    strings and integers exactly.
     """
     bag = write_sample_bag(tmp_path / "sample_bag", frames=2, seed=SEED)
     fresh = list(iter_messages(bag))
     shipped = list(itertools.islice(iter_messages(demo.SAMPLE_BAG), len(fresh)))
     assert len(fresh) == 8
     assert [m[:3] for m in fresh] == [m[:3] for m in shipped]  # topic, type, log time
-    differences = [d for (topic, _, t, a), (_, _, _, b) in zip(fresh, shipped)
-                   for d in message_differences(a, b, atol=FLOAT_ATOL, path=f"{topic}@{t}")]
+    differences = []
+    for (topic, _, t, a), (_, _, _, b) in zip(fresh, shipped):
+        compare = compressed_image_differences if topic == TOPIC_COMPRESSED else message_differences
+        differences += compare(a, b, path=f"{topic}@{t}")
     assert not differences, "\n".join(differences[:20])
 
 
