@@ -131,8 +131,8 @@ def paired_inputs(image_stamp_ns: int, cameras: StampedBuffer, imus: StampedBuff
     if near is None:
         raise BadInputError("no CameraInfo received on 'camera_info' yet", "no_camera_info")
     camera, distance_ns = near
-    if isinstance(camera, BadInputError):  # a fresh copy: re-raising the stored one would grow its traceback
-        raise BadInputError(str(camera), camera.kind)
+    if isinstance(camera, BadInputError):  # a stored refusal
+        raise camera.fresh()
     if tolerance_ns > 0 and distance_ns > tolerance_ns:
         raise BadInputError(f"the CameraInfo nearest in stamp is {distance_ns * 1e-9:.3f} s away from the image "
                             f"(camera_info_tolerance_s = {params.camera_info_tolerance_s:g}; 0 takes the latest "

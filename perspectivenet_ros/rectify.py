@@ -61,8 +61,8 @@ class Rectifier:
                 self._maps.popitem(last=False)
         self._maps.move_to_end(key)
         found = self._maps[key]
-        if isinstance(found, BadInputError):  # a fresh error each frame: a re-raised one grows its traceback
-            raise BadInputError(str(found), found.kind)
+        if isinstance(found, BadInputError):  # a stored refusal
+            raise found.fresh()
         return found
 
     @staticmethod

@@ -14,3 +14,11 @@ class BadInputError(ValueError):
     def __init__(self, message: str, kind: str = "bad_image") -> None:
         super().__init__(" ".join(str(message).split()) if "\n" in str(message) else str(message))
         self.kind = kind
+
+    def fresh(self) -> BadInputError:
+        """A new error with the same message and kind, to raise for a stored one (a cached refusal).
+
+        Raising the stored instance again would chain each raise's frames onto its traceback, which then
+        grows with every frame that meets the same bad input.
+        """
+        return BadInputError(str(self), self.kind)
