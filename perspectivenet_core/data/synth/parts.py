@@ -6,6 +6,11 @@ monitor's screen) faces −z, so at yaw 0 it faces a camera looking along +z.
 Authoring uses heights above the floor (``h``, up); :meth:`PartBuilder.finish`
 converts to y-down coordinates centred on the tight hull of the parts, so the
 object's Box3D is ``(hull centre in L, hull extents, yaw)``.
+
+Every part is a box with a *shape* inside it (:data:`SHAPES`): the box itself, or a
+solid inscribed in it that touches all of the box's faces, so a part's box stays
+its tight hull whatever its shape (and the object's Box3D stays the hull of the
+part boxes). Curved shapes are what makes a lamp shade a shade and a cushion soft.
 """
 from __future__ import annotations
 
@@ -14,6 +19,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .palettes import pick_colour
+
+#: Part shapes, each inscribed in its part box (half sizes ``a, b, c`` along x, y, z; y is height):
+#: ``BOX`` the box; ``CYLINDER`` a vertical elliptic cylinder (x–z section inscribed in the box's);
+#: ``ROUNDED`` the box ∩ an ellipsoid with semi-axes ``(a, b, c)·(√3 − param·(√3 − 1))``: param 0
+#: is the box, 1 the inscribed ellipsoid (a pillow), 0.3–0.6 a cushion with soft edges;
+#: ``CONE`` a vertical truncated elliptic cone, bottom section inscribed in the box's, top section
+#: ``param`` times as wide (param < 1: narrow at the top, a lamp shade; > 1: wide at the top, its
+#: radii scaled so the top fills the box); ``CYLINDER_X`` / ``CYLINDER_Z`` horizontal cylinders along
+#: x / z (a bolster, a rail, a tap's spout).
+BOX, CYLINDER, ROUNDED, CONE, CYLINDER_X, CYLINDER_Z = range(6)
+SHAPES = ("box", "cylinder", "rounded", "cone", "cylinder_x", "cylinder_z")
 
 
 @dataclass
@@ -28,6 +44,15 @@ class ObjectModel:
     extents: np.ndarray  # (3,) float64 (dx, dy, dz): the tight hull of the parts
     # Horizontal surfaces other objects may rest on: (x0, x1, z0, z1, y) in the object frame.
     supports: list[tuple[float, float, float, float, float]] = field(default_factory=list)
+    shapes: np.ndarray | None = None  # (P,) int8 shape per part (BOX, CYLINDER, …); None: all boxes
+    params: np.ndarray | None = None  # (P,) float32 shape parameter (ROUNDED's roundness, CONE's taper)
+
+    def __post_init__(self) -> None:
+        n = len(self.parts)
+        if self.shapes is None:
+            self.shapes = np.zeros(n, dtype=np.int8)
+        if self.params is None:
+            self.params = np.zeros(n, dtype=np.float32)
 
 
 class PartBuilder:
@@ -38,6 +63,7 @@ class PartBuilder:
         self.rng = rng
         self._boxes: list[tuple[float, ...]] = []
         self._mats: list[int] = []
+        self._shapes: list[tuple[int, float]] = []
         self._cols: list[np.ndarray] = []
         self._supports: list[tuple[float, ...]] = []
         self._slots: dict[str, tuple[int, np.ndarray]] = {}
@@ -47,12 +73,36 @@ class PartBuilder:
         self._slots[name] = (material, pick_colour(self.rng, palette))
         return name
 
-    def box(self, x0: float, x1: float, h0: float, h1: float, z0: float, z1: float, slot: str) -> None:
-        """Add one part spanning the given ranges, with the surface of ``slot``."""
+    def box(self, x0: float, x1: float, h0: float, h1: float, z0: float, z1: float, slot: str,
+            shape: int = BOX, param: float = 0.0) -> None:
+        """Add one part spanning the given ranges, with the surface of ``slot`` and a shape (see :data:`SHAPES`)."""
+        if not 0 <= shape < len(SHAPES):
+            raise ValueError(f"unknown part shape {shape!r}; shapes are 0..{len(SHAPES) - 1} ({', '.join(SHAPES)})")
+        if shape == ROUNDED and not 0.0 <= param <= 1.0:
+            raise ValueError(f"a rounded part's roundness must be in [0, 1]; got {param!r}")
+        if shape == CONE and not param > 0.0:
+            raise ValueError(f"a cone's taper (top width / bottom width) must be > 0; got {param!r}")
         material, colour = self._slots[slot]
         self._boxes.append((min(x0, x1), max(x0, x1), min(h0, h1), max(h0, h1), min(z0, z1), max(z0, z1)))
         self._mats.append(material)
         self._cols.append(colour)
+        self._shapes.append((shape, float(param)))
+
+    def cylinder(self, x0: float, x1: float, h0: float, h1: float, z0: float, z1: float, slot: str,
+                 axis: str = "y") -> None:
+        """A cylinder inscribed in the box, its axis vertical (``"y"``) or along ``"x"`` or ``"z"``."""
+        shape = {"y": CYLINDER, "x": CYLINDER_X, "z": CYLINDER_Z}[axis]
+        self.box(x0, x1, h0, h1, z0, z1, slot, shape)
+
+    def rounded(self, x0: float, x1: float, h0: float, h1: float, z0: float, z1: float, slot: str,
+                roundness: float = 0.4) -> None:
+        """A box with soft rounded edges (roundness 0: the box; 1: the inscribed ellipsoid)."""
+        self.box(x0, x1, h0, h1, z0, z1, slot, ROUNDED, roundness)
+
+    def cone(self, x0: float, x1: float, h0: float, h1: float, z0: float, z1: float, slot: str,
+             taper: float) -> None:
+        """A vertical truncated cone inscribed in the box: top width = ``taper`` × bottom width."""
+        self.box(x0, x1, h0, h1, z0, z1, slot, CONE, taper)
 
     def support(self, x0: float, x1: float, z0: float, z1: float, h: float) -> None:
         """Declare a horizontal surface at height ``h`` where other objects may rest."""
@@ -82,4 +132,6 @@ class PartBuilder:
             colours=np.stack(self._cols).astype(np.float32),
             phases=self.rng.uniform(0.0, 100.0, n).astype(np.float32),
             extents=hull_hi - hull_lo, supports=supports,
+            shapes=np.asarray([sh for sh, _ in self._shapes], dtype=np.int8),
+            params=np.asarray([pa for _, pa in self._shapes], dtype=np.float32),
         )

@@ -32,10 +32,12 @@ class PartTable:
     material: np.ndarray  # (P,) int32
     colour: np.ndarray  # (P, 3) float32
     phase: np.ndarray  # (P,) float32
+    shape: np.ndarray  # (P,) int8 (parts.SHAPES)
+    param: np.ndarray  # (P,) float32 shape parameter
 
     @staticmethod
     def from_objects(objects: list[Placed]) -> "PartTable":
-        cs, hs, ys, ow, ms, cols, ph = [], [], [], [], [], [], []
+        cs, hs, ys, ow, ms, cols, ph, sh, pa = [], [], [], [], [], [], [], [], []
         for i, o in enumerate(objects):
             parts = o.model.parts
             cs.append(o.to_level(parts[:, :3]))
@@ -45,8 +47,10 @@ class PartTable:
             ms.append(o.model.materials)
             cols.append(o.model.colours)
             ph.append(o.model.phases)
+            sh.append(o.model.shapes)
+            pa.append(o.model.params)
         cat = np.concatenate
-        return PartTable(cat(cs), cat(hs), cat(ys), cat(ow), cat(ms), cat(cols), cat(ph))
+        return PartTable(cat(cs), cat(hs), cat(ys), cat(ow), cat(ms), cat(cols), cat(ph), cat(sh), cat(pa))
 
 
 @dataclass
