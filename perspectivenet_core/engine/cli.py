@@ -103,6 +103,11 @@ def build_trainer(cfg: TrainConfig, data: Path, out: Path, *, device: torch.devi
         barrier(info)
         if cache is None:
             cache = ensure_feature_cache(cfg.feature_cache, train_set, model, cfg.model, build=False)
+        if info.is_main:  # what the cache cost, beside the run (the CPU-minute curves add its build time)
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "feature_cache.json").write_text(json.dumps({
+                "folder": str(cache.folder), "images": len(cache), "size_bytes": cache.size_bytes(),
+                "build_s": cache.meta.get("build_s"), "build_cpu_s": cache.meta.get("build_cpu_s")}, indent=1) + "\n")
         train_set = CachedSceneDataset(train_set, cache)
     hook = None
     if val is not None:

@@ -223,7 +223,7 @@ def build_feature_cache(folder: Path, key: CacheKey, dataset: SceneDataset, mode
     try:
         if meta is None:
             first = _trunk_maps(model, [dataset.image(0, flip=False)])
-            meta = {"format": FORMAT_VERSION, "key": key.to_dict(), "count": len(dataset), "done": 0, "build_s": 0.0,
+            meta = {"format": FORMAT_VERSION, "key": key.to_dict(), "count": len(dataset), "done": 0, "build_s": 0.0, "build_cpu_s": 0.0,
                     "levels": [list(f.shape[1:]) for f in first]}
             for i, shape in enumerate(meta["levels"]):
                 np.lib.format.open_memmap(folder / f"level{i}.npy", mode="w+", dtype=np.float16,
@@ -233,7 +233,7 @@ def build_feature_cache(folder: Path, key: CacheKey, dataset: SceneDataset, mode
         log.info("feature cache %s: building %d of %d images (trunk %s)", folder, meta["count"] - meta["done"],
                  meta["count"], key.trunk)
         for start in range(meta["done"], meta["count"], BUILD_BATCH):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             stop = min(start + BUILD_BATCH, meta["count"])
             images = [dataset.image(i, flip=flip) for i in range(start, stop) for flip in (False, True)]
             maps = _trunk_maps(model, images)
@@ -241,6 +241,7 @@ def build_feature_cache(folder: Path, key: CacheKey, dataset: SceneDataset, mode
                 level[start:stop] = f.to(torch.float16).reshape(stop - start, 2, *f.shape[1:]).numpy()
                 level.flush()
             meta["done"], meta["build_s"] = stop, meta["build_s"] + time.perf_counter() - t0
+            meta["build_cpu_s"] = meta.get("build_cpu_s", 0.0) + time.process_time() - c0  # for curves per CPU-minute
             _write_meta(folder, meta)
     finally:
         model.train(was_training)

@@ -62,10 +62,12 @@ def detection_metrics_hook(records: Sequence[Any], root: str | Path | None, devi
         class_names, config: the model's class names and ModelConfig (as a checkpoint holds them).
 
     Returns:
-        A hook giving ``val_mAP3d`` (all classes), ``val_mAP3d_main`` (the paper's 10) and
-        ``val_mAP2d``; a figure that is undefined (no detections, no ground truth) is left out.
+        A hook giving ``val_mAP3d`` (all classes), ``val_mAP3d_main`` (the paper's 10), ``val_mAP2d``,
+        and the mean symmetry-aware perspective-point and yaw errors of the 2D-matched detections,
+        ``val_pp_px_sym`` and ``val_yaw_deg_sym``; a figure that is undefined (no detections, no
+        ground truth) is left out.
     """
-    from ..evaluation import EvalConfig, evaluate
+    from ..evaluation import EvalConfig, evaluate, main_errors
     from ..predictor import Predictor
     from ..checkpoint import CheckpointMeta
 
@@ -86,8 +88,10 @@ def detection_metrics_hook(records: Sequence[Any], root: str | Path | None, devi
             model.train(was_training)
         report = evaluate(records, dets, eval_cfg)
         ap2d = report[f"ap2d@{eval_cfg.iou2d_threshold:g}"]
+        errors = main_errors(report)
         figures = {"val_mAP3d": report["main"]["mAP_all"], "val_mAP3d_main": report["main"]["mAP"],
-                   "val_mAP2d": ap2d["mAP"]}
+                   "val_mAP2d": ap2d["mAP"], "val_pp_px_sym": errors["pp_px_sym"]["mean"],
+                   "val_yaw_deg_sym": errors["yaw_deg_sym"]["mean"]}
         return {k: float(v) for k, v in figures.items() if v is not None}
 
     return hook

@@ -3,7 +3,7 @@
 A run lives in one folder ``RUN_DIR``:
 
 - ``log.jsonl``: one JSON object per logged step (``iter`` = steps done, ``lr``, ``loss`` and
-  every ``loss_*``, ``image_ids`` of the global batch, ``time_s``, ``it_s``) and per
+  every ``loss_*``, ``image_ids`` of the global batch, ``time_s``, ``it_s``, ``cpu_s``: the process's CPU seconds in training steps so far, all threads) and per
   evaluation (``"split": "val"``);
 - ``train_state.safetensors``: what a resume reads — weights, optimizer, RNG states,
   iteration, wall time and the TrainConfig (self-contained, so an interrupted write of
@@ -184,6 +184,7 @@ class Trainer:
             self.net = DistributedDataParallel(model, device_ids=ids, find_unused_parameters=True)
         self.optimizer = make_optimizer(cfg, model)
         self.wall_time_s = 0.0
+        self.cpu_time_s = 0.0  # this process's CPU time in training steps (all its threads), for curves per CPU-minute
 
     # ---------------------------------------------------------------- resume
     def resume(self) -> int:
@@ -208,6 +209,7 @@ class Trainer:
         self.optimizer.load_state_dict(state["optimizer"])
         set_rng_state(state["rng"])
         self.wall_time_s = float(state["wall_time_s"])
+        self.cpu_time_s = float(state.get("cpu_time_s", 0.0))  # (absent in runs started before it was logged)
         if self.info.is_main:
             self._truncate_log(it)
         return it
@@ -265,7 +267,7 @@ class Trainer:
             # cannot leave a folder whose parts disagree.
             save_state(self.out_dir / STATE_FILE, {
                 "iteration": iteration, "model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "rng": rng_state(), "wall_time_s": self.wall_time_s, "train_config": self.cfg.to_dict()})
+                "rng": rng_state(), "wall_time_s": self.wall_time_s, "cpu_time_s": self.cpu_time_s, "train_config": self.cfg.to_dict()})
             save_checkpoint(self.out_dir / LAST_FILE, self.model, **kw)
             if final:
                 path = save_checkpoint(self.out_dir / FINAL_FILE, self.model, **kw)
@@ -332,14 +334,17 @@ class Trainer:
         self.model.train()
         log = (self.out_dir / LOG_FILE).open("a") if main else None
         try:
-            t_last = time.perf_counter()
+            t_last, c_last = time.perf_counter(), time.process_time()
             for it, batch in enumerate(loader, start=start):
                 values = self.step(it, batch)
-                now = time.perf_counter()
+                now, c_now = time.perf_counter(), time.process_time()
                 dt, t_last = now - t_last, now
                 self.wall_time_s += dt
+                self.cpu_time_s += c_now - c_last
+                c_last = c_now
                 done = it + 1
-                record = {"iter": done, **values, "time_s": round(dt, 4), "it_s": round(1.0 / max(dt, 1e-9), 3)}
+                record = {"iter": done, **values, "time_s": round(dt, 4), "it_s": round(1.0 / max(dt, 1e-9), 3),
+                          "cpu_s": round(self.cpu_time_s, 2)}
                 logged_all.append(record)
                 if log is not None and (done % cfg.log_every == 0 or done == cfg.max_iters):
                     log.write(json.dumps(record) + "\n")
@@ -357,7 +362,7 @@ class Trainer:
                 if self.eval_hook is not None and ((cfg.eval_every and done % cfg.eval_every == 0)
                                                    or done == cfg.max_iters):
                     self._evaluate(done, log)
-                    t_last = time.perf_counter()
+                    t_last, c_last = time.perf_counter(), time.process_time()
         finally:
             if log is not None:
                 log.close()
@@ -390,7 +395,7 @@ class Trainer:
             with torch.random.fork_rng(devices=[self.device] if self.device.type == "cuda" else []):
                 metrics = self.eval_hook(self.model, done)  # type: ignore[misc]
             self.model.train()
-            log.write(json.dumps({"iter": done, "split": "val", **metrics}) + "\n")
+            log.write(json.dumps({"iter": done, "split": "val", "cpu_s": round(self.cpu_time_s, 2), **metrics}) + "\n")
             log.flush()
         barrier(self.info)
 

@@ -1,0 +1,25 @@
+# Frozen ImageNet trunk trained from its stored outputs (issue #21): the EfficientNet-Lite0 trunk
+# stays at the wheel's ImageNet weights (no gradient, eval-mode norms) and its stride-8/16/32 maps
+# of every training image and its mirror are computed once into the feature cache
+# ($PN_CACHE/features/); only the FPN, RPN, RoI branches and camera head train. Photometric
+# randomisation cannot act on stored features, so the variation comes from the renders.
+preset: lite
+short_side: 240
+batch_size: 4
+optimizer: adamw
+lr: 0.001
+weight_decay: 0.0001
+max_iters: 3000
+lr_steps: [2400, 2800]
+warmup_iters: 100
+consistency_from: 1200     # L_p and L_proj for the last 60 %, as train_lite.yaml
+checkpoint_every: 100
+eval_every: 500
+photometric: 0.0
+box_jitter: 0.0
+feature_cache: auto
+model:
+  frozen_trunk: true
+  loss:
+    pp: 10.0
+    proj: 10.0
