@@ -23,11 +23,11 @@ import json
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+TOOLS = Path(__file__).resolve().parent
+if str(TOOLS) not in sys.path:
+    sys.path.insert(0, str(TOOLS))
 
-from tools.demo import REAL_DIR, reference_matches  # noqa: E402
+from demo import REAL_DIR, reference_matches  # noqa: E402  tools/demo.py
 
 #: (log key, panel title, higher is better) of the plotted figures.
 FIGURES = (("val_mAP3d_main", "val mAP@0.15 (10 main classes, GT gravity)", True),

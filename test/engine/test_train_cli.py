@@ -3,6 +3,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,7 +50,19 @@ def test_cli_end_to_end_and_resume(synth_json, tmp_path, capsys):
     assert [r["iter"] for r in train] == [1, 2, 3, 4] and [r["iter"] for r in val] == [2, 4]
     assert all(np.isfinite(r["loss"]) and r["loss"] > 0 and "loss_cls" in r for r in train)
     assert all(np.isfinite(r["val_loss"]) and "val_loss_pp" in r for r in val)
+    # CPU time of the steps is logged and carried over the resume (the curves per CPU-minute read it).
+    cpu = [r["cpu_s"] for r in train]
+    assert cpu[0] > 0 and all(b > a for a, b in zip(cpu, cpu[1:])), cpu
+    assert [r["cpu_s"] for r in val] == [cpu[1], cpu[3]]
     assert (run / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+    import cpu_curves  # tools/cpu_curves.py, a checkout tool
+
+    assert cpu_curves.main(["--run", f"tiny={run}=tiny run", "--out", str(tmp_path / "curves"), "--no-real"]) == 0
+    points = json.loads((tmp_path / "curves" / "cpu_curves.json").read_text())[0]["points"]
+    assert [p["iter"] for p in points] == [2, 4] and points[1]["cpu_min"] == pytest.approx(cpu[3] / 60, abs=1e-3)
+    assert (tmp_path / "curves" / "cpu_curves.png").read_bytes()[:4] == b"\x89PNG"
+    assert "| tiny run | 4 |" in (tmp_path / "curves" / "cpu_curves.md").read_text()
 
     meta = read_metadata(run / "model.safetensors")
     assert meta.provenance["iterations"] == 4 and meta.provenance["data"] == str(synth_json.resolve())
