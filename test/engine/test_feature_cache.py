@@ -62,6 +62,11 @@ def test_training_from_the_cache_gives_the_losses_of_training_from_images(synth_
     trainers = {name: build_trainer(cfg, synth_json, tmp_path / name, device=CPU, progress=False)
                 for name, cfg in (("images", images_cfg), ("cached", cached_cfg))}
     assert (tmp_path / "cache" / META_FILE).is_file()
+    # The run folder records what the cache cost (tools/cpu_curves.py charges its build CPU time to the run).
+    cost = json.loads((tmp_path / "cached" / "feature_cache.json").read_text())
+    assert cost["folder"] == str(tmp_path / "cache") and cost["images"] == 3 and cost["size_bytes"] > 0
+    assert cost["build_cpu_s"] > 0 and cost["build_s"] > 0
+    assert not (tmp_path / "images" / "feature_cache.json").exists()
     # Two steps of batch 2 over the 3 scenes, flipped and unflipped samples among them, as the DataLoader feeds them.
     batches = [[trainers["images"].source[n] for n in (2 * it, 2 * it + 1)] for it in range(2)]
     assert {trainers["images"].source.dataset.target(i)[1] for i in range(3)} == {False, True}
