@@ -6,7 +6,8 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 PYTEST_ARGS ?=
 
-.PHONY: venv test test-kernels clean demo demo-real sample-bag train-default results bench short-runs ablations realism
+.PHONY: venv test test-kernels clean demo demo-real sample-bag train-default results bench short-runs ablations realism \
+	gpu-run
 
 venv: $(STAMP)
 
@@ -87,6 +88,14 @@ realism: $(STAMP)
 # Every benchmark in bench/ with small N; all figures in bench_results.json.
 bench: $(TEST_STAMP)
 	$(VENV)/bin/python bench/run_all.py --out bench_results.json
+
+GPU_RUN_OUT ?= gpu_run_output
+
+# The prepared run for a CUDA machine (12 minutes on one H100 with 16 cores): a larger SynthRooms set, the paper
+# and default presets trained within their budgets, exported, tested, benchmarked; figures in $(GPU_RUN_OUT)/summary.md.
+# GPU_RUN_ARGS=--toy runs it at test scale on any CPU (test/test_gpu_run.py).
+gpu-run: $(STAMP)
+	$(VENV)/bin/python tools/gpu_run.py --device $(DEVICE) --out $(GPU_RUN_OUT) $(GPU_RUN_ARGS)
 
 # Removes build outputs; keeps the venv (rm -rf $(VENV) to rebuild it).
 clean:
