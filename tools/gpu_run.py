@@ -67,7 +67,7 @@ BUDGET_S = {
     "export": 5,           # both exports
 }
 #: ``--toy`` budgets (a safety net on a loaded CPU; the toy sizes are fixed, not fitted).
-TOY_BUDGET_S = {name: 60 for name in BUDGET_S}
+TOY_BUDGET_S = dict.fromkeys(BUDGET_S, 60)
 #: The splits' first seeds (tools/recipe.py's SPLITS: the test split is the README's).
 TRAIN_SEED, VAL_SEED, TEST_SEED = 0, 1_000_000, 2_000_000
 
@@ -328,8 +328,9 @@ def default_config(scale: Scale, features: Path) -> Any:
     from perspectivenet_core.engine.config import TrainConfig, load_train_config
 
     cfg = load_train_config(FROZEN_CONFIG)
-    cfg = TrainConfig.from_dict({**scale.default_overrides, "feature_cache": str(features),
-                                 "num_workers": scale.loader_workers, "eval_every": 0}, base=cfg, source=str(FROZEN_CONFIG))
+    overrides = {**scale.default_overrides, "feature_cache": str(features), "num_workers": scale.loader_workers,
+                 "eval_every": 0}
+    cfg = TrainConfig.from_dict(overrides, base=cfg, source=str(FROZEN_CONFIG))
     if scale.default_iters is not None:
         cfg = cfg.with_iters(scale.default_iters)
     return dataclasses.replace(cfg, checkpoint_every=max(1, cfg.max_iters // 10))
@@ -370,7 +371,8 @@ def summary_markdown(summary: dict[str, Any]) -> str:
              f"Total wall time {summary['wall_s_total']:.0f} s (step budgets {summary['budget_s_total']} s)"
              + (" — toy scale" if summary["toy"] else ""), "",
              "| step | budget s | wall s | status |", "|---|---|---|---|"]
-    lines += [f"| {name} | {s['budget_s']} | {s['wall_s']:.1f} | {s['status']} |" for name, s in summary["steps"].items()]
+    lines += [f"| {name} | {s['budget_s']} | {s['wall_s']:.1f} | {s['status']} |"
+              for name, s in summary["steps"].items()]
     lines += ["", "| figure | value |", "|---|---|"]
     lines += [f"| {key} | {_fmt(value)} |" for key, value in _flatten(summary["figures"])]
     return "\n".join(lines) + "\n"

@@ -249,10 +249,14 @@ def build_feature_cache(folder: Path, key: CacheKey, dataset: SceneDataset, mode
 
 
 def _trunk_maps(model: nn.Module, images: list[Tensor]) -> list[Tensor]:
-    """The trunk's maps of uint8 images, through the model's own transform (resize, normalise, pad)."""
+    """The trunk's maps (on the CPU) of uint8 images, through the model's own transform (resize, normalise, pad).
+
+    The images go to the model's device (a GPU build) and the maps come back for the memory-mapped files.
+    """
+    device = next(model.parameters()).device
     with torch.no_grad():
-        image_list, _ = model.transform([img.float().div_(255.0) for img in images])
-        return model.backbone.trunk_features(image_list.tensors)
+        image_list, _ = model.transform([img.to(device).float().div_(255.0) for img in images])
+        return [f.cpu() for f in model.backbone.trunk_features(image_list.tensors)]
 
 
 def _check_key(folder: Path, meta: dict[str, Any], key: CacheKey) -> None:
