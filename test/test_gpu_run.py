@@ -51,6 +51,13 @@ def test_the_budgets_fit_twelve_minutes_and_each_step_has_one():
     assert default.model.frozen_trunk and default.feature_cache == "/features"
 
 
+def test_training_chunks_fill_the_budget_and_stop_when_no_step_fits():
+    assert gpu_run.next_until(0, 300, 20, 170.0, None, 0.0) == 20  # the first chunk measures
+    assert gpu_run.next_until(20, 300, 20, 120.0, 0.5, 10.0) == 20 + int(0.9 * 110 / 0.5)  # the rest that fits
+    assert gpu_run.next_until(20, 300, 20, 1000.0, 0.5, 10.0) == 300  # never past the schedule
+    assert gpu_run.next_until(20, 300, 20, 10.0, 0.5, 10.0) <= 20  # no room: stop, export last.safetensors
+
+
 def test_a_step_is_interrupted_at_its_budget_and_an_outer_timer_survives():
     import signal
 

@@ -56,18 +56,20 @@ log = logging.getLogger("gpu_run")
 DEFAULT_OUT = REPO / "gpu_run_output"
 FROZEN_CONFIG = REPO / "config" / "train_frozen.yaml"
 
-#: Wall seconds per step on the GPU machine: 660 of the 720 s, the rest for start-up and the summary.
+#: Wall seconds per step on the GPU machine: 625 of the 720 s, the rest for start-up (imports, CUDA) and the summary.
 BUDGET_S = {
-    "data": 150,           # val (measures s/scene) + test + the training scenes that fit
-    "train_paper": 165,    # ResNet-50-FPN at 800 px from random weights, batch 8
-    "train_default": 165,  # the feature cache's build + frozen Lite0 from it
-    "eval_paper": 45,      # 200 test scenes, ground-truth gravity
-    "eval_default": 70,    # the same, and again with the learned camera
-    "bench": 60,           # paper at 800 px and the default network, each against Faster R-CNN
+    "data": 100,           # val (measures s/scene) + test + the training scenes that fit (at most 5,000)
+    "train_paper": 180,    # ResNet-50-FPN at 800 px from random weights, batch 8, 300 iterations at most
+    "train_default": 180,  # the feature cache's build (~10 ms an image expected) + frozen Lite0 from it
     "export": 5,           # both exports
+    "eval_paper": 40,      # 200 test scenes, ground-truth gravity
+    "eval_default": 60,    # the same, and again with the learned camera
+    "bench": 60,           # paper at 800 px and the default network, each against Faster R-CNN
 }
 #: ``--toy`` budgets (a safety net on a loaded CPU; the toy sizes are fixed, not fitted).
 TOY_BUDGET_S = dict.fromkeys(BUDGET_S, 60)
+#: Seconds a training step keeps after its last chunk (reading the checkpoint and the log).
+TRAIN_RESERVE_S = 3.0
 #: The splits' first seeds (tools/recipe.py's SPLITS: the test split is the README's).
 TRAIN_SEED, VAL_SEED, TEST_SEED = 0, 1_000_000, 2_000_000
 
@@ -181,7 +183,11 @@ class GpuRun:
                                 "train_scenes_per_s": num / train_s}
 
     def train(self, name: str, cfg: Any, deadline: float) -> None:
-        """Train ``cfg`` in ``OUT/runs/NAME`` in chunks until it finishes or the budget ends; export the model."""
+        """Train ``cfg`` in ``OUT/runs/NAME`` in chunks until it finishes or the budget ends; export the model.
+
+        The chunks end :data:`TRAIN_RESERVE_S` before ``deadline``, which leaves the step time to
+        read its last checkpoint before the step's own alarm.
+        """
         from perspectivenet_core.checkpoint import read_metadata
         from perspectivenet_core.engine.cli import main as train_main
 
@@ -195,9 +201,8 @@ class GpuRun:
         done, step_s, overhead_s, chunks, stopped = 0, None, 0.0, 0, False
         try:
             while done < cfg.max_iters:
-                left = deadline - time.monotonic()
-                until = (min(cfg.max_iters, self.scale.first_chunk) if step_s is None
-                         else min(cfg.max_iters, done + int(0.9 * (left - overhead_s) / step_s)))
+                left = deadline - TRAIN_RESERVE_S - time.monotonic()
+                until = next_until(done, cfg.max_iters, self.scale.first_chunk, left, step_s, overhead_s)
                 if until <= done:
                     stopped = True
                     break
@@ -215,7 +220,10 @@ class GpuRun:
         final = run_dir / "model.safetensors"
         source = final if final.is_file() else run_dir / "last.safetensors"
         if not source.is_file():
-            raise RuntimeError(f"train {name}: no checkpoint in {run_dir} (the budget ended before the first one)")
+            cache = _read_json(Path(cfg.feature_cache) / "cache.json") if cfg.feature_cache else None
+            progress = f"; feature cache {cache['done']} of {cache['count']} images built" if cache else ""
+            raise RuntimeError(f"train {name}: no checkpoint in {run_dir} (the budget ended before the first "
+                               f"one{progress})")
         iters = int(read_metadata(source).provenance.get("iterations", 0))
         train_log = _log(run_dir)
         self.figures[name] = {"backbone": cfg.model.backbone, "schedule_iters": cfg.max_iters, "iterations": iters,
@@ -224,9 +232,8 @@ class GpuRun:
                               "step_s": step_s, "startup_s": overhead_s,
                               "last_loss": train_log[-1]["loss"] if train_log else None,
                               "checkpoint": str(source)}
-        cache = run_dir / "feature_cache.json"
-        if cache.is_file():
-            self.figures[name]["feature_cache"] = json.loads(cache.read_text())
+        if (run_dir / "feature_cache.json").is_file():
+            self.figures[name]["feature_cache"] = _read_json(run_dir / "feature_cache.json")
         self.models[name] = source
 
     def export(self, deadline: float) -> None:
@@ -312,6 +319,18 @@ class GpuRun:
         return summary
 
 
+def next_until(done: int, schedule: int, first_chunk: int, left_s: float, step_s: float | None,
+               overhead_s: float) -> int:
+    """The ``--until`` of the next training chunk; ``<= done`` when no step fits in the ``left_s`` seconds left.
+
+    The first chunk (``step_s`` not measured yet) is ``first_chunk`` iterations; the next ones take
+    90 % of what is left after a chunk's measured start-up, at the measured seconds per step.
+    """
+    if step_s is None:
+        return min(schedule, first_chunk)
+    return min(schedule, done + int(0.9 * (left_s - overhead_s) / step_s))
+
+
 def paper_config(scale: Scale) -> Any:
     """The paper preset for one GPU: batch 8 (the paper's 32 over GPUs), its learning rate scaled alike."""
     from perspectivenet_core.engine.config import TrainConfig
@@ -334,6 +353,10 @@ def default_config(scale: Scale, features: Path) -> Any:
     if scale.default_iters is not None:
         cfg = cfg.with_iters(scale.default_iters)
     return dataclasses.replace(cfg, checkpoint_every=max(1, cfg.max_iters // 10))
+
+
+def _read_json(path: Path) -> Any:
+    return json.loads(path.read_text()) if path.is_file() else None
 
 
 def _log(run_dir: Path) -> list[dict[str, Any]]:
