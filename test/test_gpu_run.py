@@ -42,7 +42,9 @@ def test_the_budgets_fit_twelve_minutes_and_each_step_has_one():
     assert sum(gpu_run.BUDGET_S.values()) <= 12 * 60 - 30  # room for start-up and the summary
     assert set(gpu_run.BUDGET_S) == set(gpu_run.TOY_BUDGET_S)
     scale = gpu_run.gpu_scale()
-    assert scale.paper_preset == "paper" and scale.budget_s is gpu_run.BUDGET_S
+    assert scale.paper_preset == "paper" and scale.budget_s == gpu_run.BUDGET_S
+    eight = gpu_run.gpu_scale(8.0).budget_s  # --minutes 8: one 10-minute command with the set-up
+    assert eight["train_default"] == pytest.approx(gpu_run.BUDGET_S["train_default"] * 8 / 12, abs=0.1)
     assert "--short-side" in scale.bench_args and scale.bench_args[scale.bench_args.index("--short-side") + 1] == "800"
     paper = gpu_run.paper_config(scale)
     assert paper.short_side == 800 and paper.model.min_size == 800 and paper.batch_size == 8

@@ -49,6 +49,7 @@ from typing import Any, Callable, Iterator
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tools"))
 sys.path.insert(0, str(REPO / "bench"))
+from gpu_run_summary import device_name, report_figures, summary_markdown  # noqa: E402
 from recipe import MAX_MODEL_MB, export_shipped  # noqa: E402  tools/recipe.py
 
 log = logging.getLogger("gpu_run")
@@ -66,6 +67,8 @@ BUDGET_S = {
     "eval_default": 60,    # the same, and again with the learned camera
     "bench": 60,           # paper at 800 px and the default network, each against Faster R-CNN
 }
+#: The run :data:`BUDGET_S` is written for (``--minutes`` scales it).
+TOTAL_MINUTES = 12.0
 #: ``--toy`` budgets (a safety net on a loaded CPU; the toy sizes are fixed, not fitted).
 TOY_BUDGET_S = dict.fromkeys(BUDGET_S, 60)
 #: Seconds a training step keeps after its last chunk (reading the checkpoint and the log).
@@ -95,10 +98,12 @@ class Scale:
     plots: bool = True
 
 
-def gpu_scale() -> Scale:
+def gpu_scale(minutes: float = 12.0) -> Scale:
+    """The GPU machine's sizes; ``minutes`` scales every budget of :data:`BUDGET_S` (written for 12)."""
     cores = os.cpu_count() or 1
+    budgets = {name: round(seconds * minutes / TOTAL_MINUTES, 1) for name, seconds in BUDGET_S.items()}
     return Scale(size=(640, 480), val_scenes=100, test_scenes=200, train_scenes=(500, 5000),
-                 paper_preset="paper", paper_iters=300, default_iters=None, first_chunk=20, budget_s=BUDGET_S,
+                 paper_preset="paper", paper_iters=300, default_iters=None, first_chunk=20, budget_s=budgets,
                  workers=cores, loader_workers=max(1, cores - 2), threads=None,
                  bench_args=("--short-side", "800", "--n", "20", "--train-n", "3", "--threads", str(cores)))
 
@@ -260,7 +265,7 @@ class GpuRun:
             argv = ["--gt", str(self.split_json("test")), "--checkpoint", str(model), "--out", str(folder),
                     "--device", self.device, "--gravity", gravity, "--method", f"{name} (gpu-run, {gravity} gravity)"]
             _call(eval_main, argv + ([] if self.scale.plots else ["--no-plots"]), f"eval {name}")
-            self.figures.setdefault(f"eval_{name}", {})[gravity] = test_figures(folder / "report.json")
+            self.figures.setdefault(f"eval_{name}", {})[gravity] = report_figures(folder / "report.json")
 
     def bench(self, deadline: float) -> None:
         import bench_model
@@ -368,56 +373,14 @@ def _log(run_dir: Path) -> list[dict[str, Any]]:
     return [r for r in records if "split" not in r]
 
 
-def test_figures(report_json: Path) -> dict[str, float]:
-    """The README's test figures from an evaluation report (AP as fractions; errors over the 2D matches)."""
-    report = json.loads(report_json.read_text())
-    errors = report["errors"]["match_2d@0.5"]
-    return {"mAP@0.15": report["main"]["mAP"], "mAP_all@0.15": report["main"]["mAP_all"],
-            "AP2D@0.5": report["ap2d@0.5"]["main_mAP"], "pp_px_sym_mean": errors["pp_px_sym"]["mean"],
-            "pp_px_mean": errors["pp_px"]["mean"], "yaw_deg_sym_mean": errors["yaw_deg_sym"]["mean"],
-            "matched_pairs": errors["n_pairs"], "images": report["counts"]["images"]}
-
-
-def device_name(device: str) -> str:
-    import platform
-
-    import torch
-
-    if device.startswith("cuda"):
-        return torch.cuda.get_device_name(torch.device(device))
-    return f"{platform.processor() or platform.machine()} CPU, {os.cpu_count()} cores"
-
-
-def summary_markdown(summary: dict[str, Any]) -> str:
-    """``summary.md``: the steps (budget, wall time, status) and every figure, one table each."""
-    lines = [f"# gpu-run on {summary['device_name']} ({summary['device']}, torch {summary['torch']})", "",
-             f"Total wall time {summary['wall_s_total']:.0f} s (step budgets {summary['budget_s_total']} s)"
-             + (" — toy scale" if summary["toy"] else ""), "",
-             "| step | budget s | wall s | status |", "|---|---|---|---|"]
-    lines += [f"| {name} | {s['budget_s']} | {s['wall_s']:.1f} | {s['status']} |"
-              for name, s in summary["steps"].items()]
-    lines += ["", "| figure | value |", "|---|---|"]
-    lines += [f"| {key} | {_fmt(value)} |" for key, value in _flatten(summary["figures"])]
-    return "\n".join(lines) + "\n"
-
-
-def _flatten(tree: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
-    if isinstance(tree, dict):
-        for key, value in tree.items():
-            yield from _flatten(value, f"{prefix}.{key}" if prefix else str(key))
-    else:
-        yield prefix, tree
-
-
-def _fmt(value: Any) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else str(value)
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tools/gpu_run.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--device", default="auto", choices=("auto", "cuda", "cpu"), help="default: cuda if available")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT.name}/)")
     p.add_argument("--toy", action="store_true", help="test scale: a few 128x96 scenes, tiny preset, 2 iterations")
+    p.add_argument("--minutes", type=float, default=TOTAL_MINUTES,
+                   help=f"the whole run's wall time: every step's budget scales along (default {TOTAL_MINUTES:g}; "
+                        "e.g. 8 to fit a 10-minute command with the environment's set-up)")
     return p
 
 
@@ -430,7 +393,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.exists() and any(args.out.iterdir()):
         print(f"gpu_run: error: --out {args.out} is not empty (each run starts from nothing)", file=sys.stderr)
         return 2
-    summary = GpuRun(args.out, args.device, toy_scale() if args.toy else gpu_scale()).run()
+    if args.minutes <= 0:
+        print(f"gpu_run: error: --minutes must be > 0; got {args.minutes}", file=sys.stderr)
+        return 2
+    summary = GpuRun(args.out, args.device, toy_scale() if args.toy else gpu_scale(args.minutes)).run()
     print(f"[gpu-run] {args.out / 'summary.md'}: {summary['wall_s_total']:.0f} s on {summary['device_name']}")
     return 0 if all(s["status"] == "ok" for s in summary["steps"].values()) else 1
 
