@@ -223,7 +223,8 @@ def build_feature_cache(folder: Path, key: CacheKey, dataset: SceneDataset, mode
     try:
         if meta is None:
             first = _trunk_maps(model, [dataset.image(0, flip=False)])
-            meta = {"format": FORMAT_VERSION, "key": key.to_dict(), "count": len(dataset), "done": 0, "build_s": 0.0, "build_cpu_s": 0.0,
+            meta = {"format": FORMAT_VERSION, "key": key.to_dict(), "count": len(dataset), "done": 0, "build_s": 0.0,
+                    "build_cpu_s": 0.0,
                     "levels": [list(f.shape[1:]) for f in first]}
             for i, shape in enumerate(meta["levels"]):
                 np.lib.format.open_memmap(folder / f"level{i}.npy", mode="w+", dtype=np.float16,

@@ -3,7 +3,8 @@
 A run lives in one folder ``RUN_DIR``:
 
 - ``log.jsonl``: one JSON object per logged step (``iter`` = steps done, ``lr``, ``loss`` and
-  every ``loss_*``, ``image_ids`` of the global batch, ``time_s``, ``it_s``, ``cpu_s``: the process's CPU seconds in training steps so far, all threads) and per
+  every ``loss_*``, ``image_ids`` of the global batch, ``time_s``, ``it_s``, ``cpu_s``: the process's
+  CPU seconds in training steps so far, all threads) and per
   evaluation (``"split": "val"``);
 - ``train_state.safetensors``: what a resume reads — weights, optimizer, RNG states,
   iteration, wall time and the TrainConfig (self-contained, so an interrupted write of
@@ -267,7 +268,8 @@ class Trainer:
             # cannot leave a folder whose parts disagree.
             save_state(self.out_dir / STATE_FILE, {
                 "iteration": iteration, "model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "rng": rng_state(), "wall_time_s": self.wall_time_s, "cpu_time_s": self.cpu_time_s, "train_config": self.cfg.to_dict()})
+                "rng": rng_state(), "wall_time_s": self.wall_time_s, "cpu_time_s": self.cpu_time_s,
+                "train_config": self.cfg.to_dict()})
             save_checkpoint(self.out_dir / LAST_FILE, self.model, **kw)
             if final:
                 path = save_checkpoint(self.out_dir / FINAL_FILE, self.model, **kw)
