@@ -9,6 +9,36 @@ from __future__ import annotations
 from .palettes import BOOKS, CERAMIC, FABRIC, METAL, PLASTIC, WOOD
 from .parts import PartBuilder
 
+#: Leg designs: square, round, tapered (narrower at the floor), turned (a round leg on a square block).
+LEG_KINDS = ("square", "round", "tapered", "turned")
+#: How much narrower a tapered leg is at the floor than at the top.
+LEG_TAPER = 0.55
+
+
+def leg(b: PartBuilder, cx: float, cz: float, h0: float, h1: float, t: float, slot: str, kind: str) -> None:
+    """One leg of side ``t`` centred at (cx, cz) from h0 up to h1, of design ``kind`` (:data:`LEG_KINDS`)."""
+    x0, x1, z0, z1 = cx - t / 2, cx + t / 2, cz - t / 2, cz + t / 2
+    if kind == "square":
+        b.box(x0, x1, h0, h1, z0, z1, slot)
+    elif kind == "round":
+        b.cylinder(x0, x1, h0, h1, z0, z1, slot)
+    elif kind == "tapered":  # a cone is narrow at the top, so a tapered leg is an inverted cone: wide top
+        b.cone(x0, x1, h0, h1, z0, z1, slot, 1.0 / LEG_TAPER)
+    elif kind == "turned":
+        block = min(0.12, (h1 - h0) * 0.25)
+        b.box(x0, x1, h1 - block, h1, z0, z1, slot)
+        b.cone(x0, x1, h0, h1 - block, z0, z1, slot, 1.0 / LEG_TAPER)
+    else:
+        raise ValueError(f"unknown leg kind {kind!r}; kinds are {', '.join(LEG_KINDS)}")
+
+
+def four_legs(b: PartBuilder, x: float, z: float, h0: float, h1: float, t: float, slot: str, kind: str,
+              inset: float = 0.0) -> None:
+    """Four legs of design ``kind`` under the rectangle ``[−x, x] × [−z, z]`` (like PartBuilder.legs)."""
+    for sx in (-1, 1):
+        for sz in (-1, 1):
+            leg(b, sx * (x - inset - t / 2), sz * (z - inset - t / 2), h0, h1, t, slot, kind)
+
 
 def table(b: PartBuilder, W: float, H: float, D: float) -> None:
     """Top on four legs (optional apron, lower shelf or a pedestal column)."""
@@ -75,103 +105,6 @@ def desk(b: PartBuilder, W: float, H: float, D: float) -> None:
     b.box(lo, hi, H * 0.35, H - t, D / 2 - 0.04, D / 2 - 0.02, body)  # modesty panel
 
 
-def chair(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Seat, back and legs (dining/classroom chair) or an office chair on a star base."""
-    r = b.rng
-    hs = H * r.uniform(0.5, 0.56)
-    st = r.uniform(0.04, 0.07)
-    if r.random() < 0.35:  # office chair
-        frame = b.slot("frame", METAL, "dark")
-        cover = b.slot("cover", FABRIC, "fabric")
-        b.box(-W / 2, W / 2, 0.0, 0.05, -0.04, 0.04, frame)
-        b.box(-0.04, 0.04, 0.0, 0.05, -D / 2, D / 2, frame)
-        b.box(-0.03, 0.03, 0.05, hs - st, -0.03, 0.03, frame)
-        b.box(-W * 0.42, W * 0.42, hs - st, hs, -D * 0.45, D * 0.3, cover)
-        b.box(-W * 0.4, W * 0.4, hs + 0.12, H, D * 0.32, D * 0.42, cover)
-        b.box(-0.025, 0.025, hs - st, hs + 0.14, D * 0.33, D * 0.4, frame)
-        if r.random() < 0.6:  # armrests
-            for s in (-1, 1):
-                b.box(s * W * 0.45 - 0.025, s * W * 0.45 + 0.025, hs + 0.18, hs + 0.21, -D * 0.3, D * 0.15, frame)
-                b.box(s * W * 0.45 - 0.015, s * W * 0.45 + 0.015, hs, hs + 0.18, -D * 0.05, D * 0.0, frame)
-        b.support(-W * 0.4, W * 0.4, -D * 0.4, D * 0.25, hs)
-        return
-    wood = b.slot("frame", WOOD, "wood") if r.random() < 0.7 else b.slot("frame", METAL, "metal")
-    seat = b.slot("seat", FABRIC, "fabric") if r.random() < 0.4 else wood
-    lt = r.uniform(0.03, 0.05)
-    bt = r.uniform(0.025, 0.05)
-    b.box(-W / 2, W / 2, hs - st, hs, -D / 2, D / 2 - bt, seat)
-    for sx in (-1, 1):  # front legs, then rear legs rising into the back posts
-        x = sx * (W / 2 - lt / 2 - 0.01)
-        b.box(x - lt / 2, x + lt / 2, 0.0, hs - st, -D / 2 + 0.01, -D / 2 + 0.01 + lt, wood)
-        b.box(x - lt / 2, x + lt / 2, 0.0, H, D / 2 - bt, D / 2, wood)
-    if r.random() < 0.5:  # solid back panel
-        b.box(-W / 2 + lt + 0.01, W / 2 - lt - 0.01, hs + 0.12, H - 0.02, D / 2 - bt * 0.8, D / 2 - bt * 0.2, seat)
-    else:  # two slats
-        for h in (H - 0.12, hs + (H - hs) * 0.45):
-            b.box(-W / 2 + lt + 0.01, W / 2 - lt - 0.01, h - 0.05, h + 0.05, D / 2 - bt * 0.8, D / 2 - bt * 0.2, wood)
-    b.support(-W / 2, W / 2, -D / 2, D / 2 - bt, hs)
-
-
-def stool(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Seat on three or four splayed-looking legs with a footrest ring."""
-    r = b.rng
-    wood = b.slot("frame", WOOD, "wood") if r.random() < 0.6 else b.slot("frame", METAL, "metal")
-    seat = b.slot("seat", FABRIC, "fabric") if r.random() < 0.4 else wood
-    st = r.uniform(0.04, 0.07)
-    b.box(-W / 2, W / 2, H - st, H, -D / 2, D / 2, seat)
-    lt = 0.035
-    b.legs(W * 0.42, D * 0.42, 0.0, H - st, lt, wood)
-    h = H * r.uniform(0.25, 0.4)
-    b.box(-W * 0.4, W * 0.4, h, h + 0.02, -D * 0.42 + 0.005, -D * 0.42 + 0.025, wood)
-    b.box(-W * 0.4, W * 0.4, h, h + 0.02, D * 0.42 - 0.025, D * 0.42 - 0.005, wood)
-    b.support(-W / 2, W / 2, -D / 2, D / 2, H)
-
-
-def sofa(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Base, seat cushions, back rest and arms on short feet (``sofa_chair``: one cushion)."""
-    r = b.rng
-    cover = b.slot("cover", FABRIC, "fabric")
-    cushion = b.slot("cushion", FABRIC, "fabric") if r.random() < 0.3 else cover
-    feet = b.slot("feet", WOOD, "wood")
-    hs = min(0.46, H * 0.52)
-    aw = min(W * 0.15, r.uniform(0.12, 0.25))
-    bd = D * r.uniform(0.2, 0.3)
-    foot = 0.06
-    b.legs(W / 2, D / 2, 0.0, foot, 0.05, feet, 0.04)
-    b.box(-W / 2 + aw, W / 2 - aw, foot, hs - 0.13, -D / 2, D / 2 - bd, cover)
-    n = 1 if b.category == "sofa_chair" else int(r.integers(2, 4))
-    cw = (W - 2 * aw) / n
-    for i in range(n):
-        x0 = -W / 2 + aw + i * cw
-        b.box(x0 + 0.005, x0 + cw - 0.005, hs - 0.13, hs, -D / 2, D / 2 - bd, cushion)
-    b.box(-W / 2, W / 2, foot, H, D / 2 - bd, D / 2, cover)  # back rest
-    ah = hs + r.uniform(0.12, 0.22)
-    for s in (-1, 1):
-        b.box(s * W / 2, s * (W / 2 - aw), foot, min(ah, H), -D / 2, D / 2 - bd, cover)
-    b.support(-W / 2 + aw, W / 2 - aw, -D / 2, D / 2 - bd, hs)
-
-
-def bed(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Frame on feet, mattress and a headboard at the back (+z); optional footboard."""
-    r = b.rng
-    frame = b.slot("frame", WOOD, "wood") if r.random() < 0.7 else b.slot("frame", FABRIC, "fabric")
-    linen = b.slot("mattress", FABRIC, "bedding")
-    ht = r.uniform(0.04, 0.08)
-    hf, top = r.uniform(0.05, 0.15), r.uniform(0.28, 0.4)
-    mt = r.uniform(0.15, 0.25)
-    b.legs(W / 2, D / 2 - ht / 2, 0.0, hf, 0.06, frame, 0.02)
-    b.box(-W / 2, W / 2, hf, top, -D / 2, D / 2 - ht, frame)
-    m = 0.02
-    b.box(-W / 2 + m, W / 2 - m, top, top + mt, -D / 2 + m, D / 2 - ht, linen)
-    if r.random() < 0.5:  # blanket over the front part
-        blanket = b.slot("blanket", FABRIC, "bedding")
-        b.box(-W / 2 + m * 0.5, W / 2 - m * 0.5, top + mt * 0.4, top + mt + 0.02, -D / 2 + m * 0.5, D * 0.15, blanket)
-    b.box(-W / 2, W / 2, 0.0, max(H, top + mt + 0.3), D / 2 - ht, D / 2, frame)  # headboard
-    if r.random() < 0.3:
-        b.box(-W / 2, W / 2, 0.0, top + mt + 0.08, -D / 2, -D / 2 + ht * 0.7, frame)
-    b.support(-W / 2 + m, W / 2 - m, D * 0.15, D / 2 - ht, top + mt)
-
-
 def shelf(b: PartBuilder, W: float, H: float, D: float) -> None:
     """Carcass with boards (``bookshelf``: back panel and rows of books on most boards)."""
     r = b.rng
@@ -200,56 +133,148 @@ def shelf(b: PartBuilder, W: float, H: float, D: float) -> None:
     b.support(-W / 2, W / 2, -D / 2, D / 2, H)
 
 
+def _handle(b: PartBuilder, cx: float, ch: float, z: float, w: float, slot: str, kind: str,
+            vertical: bool = False) -> None:
+    """A handle on the front plane z (front faces −z) at (cx, ch): a bar, a knob or a recessed grip."""
+    if kind == "knob":
+        b.cylinder(cx - 0.016, cx + 0.016, ch - 0.016, ch + 0.016, z - HANDLE_DEPTH, z, slot, axis="z")
+    elif kind == "bar" and vertical:
+        b.cylinder(cx - 0.008, cx + 0.008, ch - w, ch + w, z - HANDLE_DEPTH, z, slot)
+    elif kind == "bar":
+        b.cylinder(cx - w, cx + w, ch - 0.008, ch + 0.008, z - HANDLE_DEPTH, z, slot, axis="x")
+    else:  # a cup / lip pull: a flat strip
+        b.box(cx - w, cx + w, ch - 0.012, ch + 0.012, z - 0.022, z, slot)
+
+
+#: Handle designs of storage furniture, drawn per object, and how far the deepest stands off its front.
+HANDLES = ("bar", "knob", "pull")
+HANDLE_DEPTH = 0.03
+
+
+def _drawers(b: PartBuilder, x0: float, x1: float, h0: float, h1: float, z: float, n: int,
+             front: str, handle: str, kind: str) -> None:
+    """``n`` drawer fronts stacked between h0 and h1 on the front plane z, each with its handle(s)."""
+    gap = 0.006
+    step = (h1 - h0) / n
+    for i in range(n):
+        lo, hi = h0 + i * step + gap, h0 + (i + 1) * step - gap
+        b.box(x0 + gap, x1 - gap, lo, hi, z - 0.02, z, front)
+        cx, ch, w = (x0 + x1) / 2, (lo + hi) / 2 + (hi - lo) * 0.12, min(0.07, (x1 - x0) * 0.18)
+        if kind == "knob" and x1 - x0 > 0.55:
+            for f in (0.25, 0.75):
+                _handle(b, x0 + (x1 - x0) * f, ch, z - 0.02, w, handle, kind)
+        else:
+            _handle(b, cx, ch, z - 0.02, w, handle, kind)
+
+
 def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Carcass on a plinth or feet with drawers (dresser, night_stand, drawer) or doors (cabinet)."""
+    """Carcass on a plinth or legs under an overhanging top, with drawers (dresser, night_stand, drawer)
+    or doors (cabinet); fronts carry bar handles, knobs or pulls."""
     r = b.rng
     body = b.slot("body", WOOD, "wood")
     front = b.slot("front", WOOD, "wood") if r.random() < 0.3 else body
     handle = b.slot("handle", METAL, "metal")
-    base = r.uniform(0.04, 0.12)
-    if r.random() < 0.5:
-        b.legs(W / 2, D / 2, 0.0, base, 0.04, body, 0.02)
+    kind = HANDLES[int(r.integers(len(HANDLES)))]
+    top_t = r.uniform(0.02, 0.035)
+    over = r.uniform(0.0, 0.025)  # the top overhangs the carcass at the sides and the front
+    # Handles (3 cm) on fronts (2 cm) reach the front of the box, −D/2; the top overhangs the fronts by ``over``.
+    zf = -D / 2 + HANDLE_DEPTH + 0.02  # the carcass front; fronts stand on it
+    cx = W / 2 - over
+    if r.random() < 0.45:
+        base = r.uniform(0.08, 0.2)
+        lk = ("square", "round", "tapered")[int(r.integers(3))]
+        four_legs(b, cx, D / 2 - over / 2, 0.0, base, r.uniform(0.03, 0.05), body, lk, 0.015)
+        b.box(-cx, cx, base, base + 0.02, zf, D / 2 - 0.005, body)  # bottom board
+        base += 0.02
     else:
-        b.box(-W / 2 + 0.03, W / 2 - 0.03, 0.0, base, -D / 2 + 0.04, D / 2 - 0.01, body)
-    top_t = 0.025
-    b.box(-W / 2, W / 2, H - top_t, H, -D / 2, D / 2, body)
-    zf = -D / 2 + 0.02
-    b.box(-W / 2 + 0.005, W / 2 - 0.005, base, H - top_t, zf, D / 2, body)
+        base = r.uniform(0.04, 0.1)
+        b.box(-cx + 0.02, cx - 0.02, 0.0, base, zf + 0.03, D / 2 - 0.01, body)  # recessed plinth
+    b.box(-W / 2, W / 2, H - top_t, H, zf - 0.02 - over, D / 2, body)
+    b.box(-cx, cx, base, H - top_t, zf, D / 2 - 0.005, body)
+    h1 = H - top_t - 0.005
     if b.category == "cabinet":
-        nd = 2 if W > 0.6 else 1
-        dw = W / nd
+        nd = 1 if W < 0.55 else (2 if W < 1.3 or r.random() < 0.5 else 4)
+        hd = base
+        if r.random() < 0.35:  # a row of drawers above the doors
+            hd = h1 - min(0.18, (h1 - base) * 0.25)
+            cols = max(1, nd // 2) if nd > 1 else 1
+            cw = 2 * cx / cols
+            for i in range(cols):
+                _drawers(b, -cx + i * cw, -cx + (i + 1) * cw, hd, h1, zf, 1, front, handle, kind)
+            h1 = hd
+            hd = base
+        dw = 2 * cx / nd
+        panel = r.random() < 0.5
         for i in range(nd):
-            x0 = -W / 2 + i * dw
-            b.box(x0 + 0.006, x0 + dw - 0.006, base + 0.01, H - top_t - 0.01, zf - 0.02, zf, front)
-            hx = x0 + dw - 0.06 if i % 2 == 0 and nd == 2 else x0 + 0.06
-            b.box(hx - 0.012, hx + 0.012, H * 0.45, H * 0.65, zf - 0.045, zf - 0.02, handle)
+            x0 = -cx + i * dw
+            b.box(x0 + 0.004, x0 + dw - 0.004, hd + 0.004, h1 - 0.004, zf - 0.02, zf, front)
+            if panel:  # raised centre panel of a frame-and-panel door
+                m = min(0.07, dw * 0.15)
+                b.rounded(x0 + m, x0 + dw - m, hd + m, h1 - m, zf - 0.03, zf - 0.02, front, 0.3)
+            hinge_left = i % 2 == 0 if nd > 1 else r.random() < 0.5
+            hx = x0 + dw - 0.05 if hinge_left else x0 + 0.05
+            _handle(b, hx, hd + (h1 - hd) * 0.6, zf - 0.02, 0.06, handle,
+                    "bar" if kind == "pull" else kind, vertical=True)
     elif b.category == "dresser" and W > 0.8:
-        rows = int(r.integers(3, 5))
-        _drawer_stack(b, -W / 2, 0.0, base, H - top_t, zf, rows, front, handle)
-        _drawer_stack(b, 0.0, W / 2, base, H - top_t, zf, rows, front, handle)
+        rows = int(r.integers(3, 6))
+        step = (h1 - base) / rows
+        if r.random() < 0.5:  # two columns of drawers
+            _drawers(b, -cx, 0.0, base, h1, zf, rows, front, handle, kind)
+            _drawers(b, 0.0, cx, base, h1, zf, rows, front, handle, kind)
+        else:  # full-width drawers under a row of two or three small ones
+            _drawers(b, -cx, cx, base, h1 - step, zf, rows - 1, front, handle, kind)
+            cols = int(r.integers(2, 4))
+            cw = 2 * cx / cols
+            for i in range(cols):
+                _drawers(b, -cx + i * cw, -cx + (i + 1) * cw, h1 - step, h1, zf, 1, front, handle, kind)
     else:
-        rows = {"night_stand": int(r.integers(1, 3)), "drawer": int(r.integers(3, 5))}.get(b.category, 3)
-        h1 = H - top_t
-        if b.category == "night_stand" and rows == 1:  # open slot above one drawer
-            h1 = base + (H - top_t - base) * 0.5
-        _drawer_stack(b, -W / 2, W / 2, base, h1, zf, rows, front, handle)
+        rows = {"night_stand": int(r.integers(1, 4)), "drawer": int(r.integers(3, 6))}.get(b.category, 3)
+        if b.category == "night_stand" and rows < 3 and r.random() < 0.6:  # drawers over an open shelf
+            hs = base + (h1 - base) * (0.45 if rows == 1 else 0.35)
+            b.box(-cx + 0.02, cx - 0.02, hs - 0.02, hs, zf + 0.01, D / 2 - 0.02, body)  # shelf board
+            b.box(-cx + 0.02, cx - 0.02, base, hs - 0.02, zf + 0.18, D / 2 - 0.005, body)  # recessed back
+            _drawers(b, -cx, cx, hs, h1, zf, rows, front, handle, kind)
+        else:
+            _drawers(b, -cx, cx, base, h1, zf, rows, front, handle, kind)
     b.support(-W / 2, W / 2, -D / 2, D / 2, H)
 
 
 def toilet(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Pedestal, bowl, seat (and lid) and a tank at the back."""
+    """Pedestal, bowl, seat and lid (down or up) and a tank (or a flat cistern panel) at the back."""
     r = b.rng
     ceramic = b.slot("ceramic", CERAMIC, "ceramic")
-    seat = b.slot("seat", PLASTIC, "ceramic") if r.random() < 0.7 else b.slot("seat", WOOD, "wood")
-    td = D * 0.28
-    hb = min(0.42, H * 0.55)
-    b.box(-W * 0.28, W * 0.28, 0.0, hb * 0.6, -D / 2 + td * 0.6, D / 2 - td, ceramic)
-    b.box(-W * 0.45, W * 0.45, hb * 0.55, hb - 0.03, -D / 2, D / 2 - td, ceramic)
-    b.box(-W * 0.46, W * 0.46, hb - 0.03, hb, -D / 2, D / 2 - td - 0.02, seat)
-    if r.random() < 0.4:  # lid up, leaning on the tank
-        b.box(-W * 0.42, W * 0.42, hb, hb + 0.38, D / 2 - td - 0.04, D / 2 - td - 0.01, seat)
-    b.box(-W / 2, W / 2, hb * 0.7, H, D / 2 - td, D / 2, ceramic)
-    b.box(-0.02, 0.02, H, H + 0.015, D / 2 - td * 0.6, D / 2 - td * 0.4, ceramic)  # flush button
+    seat = b.slot("seat", PLASTIC, "ceramic") if r.random() < 0.75 else b.slot("seat", WOOD, "wood")
+    metal = b.slot("button", METAL, "metal")
+    td = D * r.uniform(0.22, 0.3)
+    hb = min(0.43, H * 0.58)
+    zt = D / 2 - td  # the tank's front
+    wall_hung = r.random() < 0.2
+    if wall_hung:  # concealed cistern: a flat panel behind a bowl off the floor
+        b.rounded(-W * 0.3, W * 0.3, hb * 0.45, hb * 0.75, zt - 0.12, zt, ceramic, 0.4)
+    else:
+        taper = r.uniform(1.3, 1.8)
+        b.cone(-W * 0.27, W * 0.27, 0.0, hb * 0.62, -D / 2 + td * 0.5, zt, ceramic, taper)
+    b.cone(-W * 0.46, W * 0.46, hb * 0.5, hb - 0.035, -D / 2 + 0.01, zt + 0.02, ceramic, r.uniform(1.2, 1.5))
+    b.rounded(-W * 0.44, W * 0.44, hb - 0.04, hb - 0.02, -D / 2 + 0.015, zt + 0.01, ceramic, 0.9)  # rim
+    b.rounded(-W * 0.46, W * 0.46, hb - 0.02, hb, -D / 2, zt - 0.01, seat, 0.95)  # seat ring
+    lid = r.random()
+    if lid < 0.45:  # lid down
+        b.rounded(-W * 0.44, W * 0.44, hb, hb + 0.02, -D / 2 + 0.01, zt - 0.02, seat, 0.95)
+    elif lid < 0.8:  # lid up against the tank
+        b.rounded(-W * 0.42, W * 0.42, hb + 0.01, hb + min(0.4, H - hb - 0.02), zt - 0.05, zt - 0.02, seat, 0.85)
+    b.box(-W * 0.1, W * 0.1, hb - 0.02, hb + 0.01, zt - 0.02, zt, seat)  # hinge block
+    if wall_hung:
+        b.box(-W / 2, W / 2, 0.0, H, zt, D / 2, ceramic)
+        b.rounded(-0.07, 0.07, H * 0.7, H * 0.7 + 0.1, zt - 0.012, zt, metal, 0.3)  # flush plate
+        return
+    tb = hb * r.uniform(0.7, 0.85)
+    b.rounded(-W / 2 + 0.01, W / 2 - 0.01, tb, H - 0.03, zt, D / 2, ceramic, r.uniform(0.1, 0.3))
+    button = r.random() < 0.6
+    b.rounded(-W / 2, W / 2, H - 0.03, H - 0.008 if button else H, zt - 0.01, D / 2, ceramic, 0.2)  # tank lid
+    if button:
+        b.cylinder(-0.025, 0.025, H - 0.008, H, zt + td * 0.35, zt + td * 0.55, metal)  # push button
+    else:
+        b.cylinder(-W / 2 + 0.03, -W / 2 + 0.1, H - 0.09, H - 0.07, zt - 0.015, zt, metal, axis="x")  # lever
 
 
 def bin_(b: PartBuilder, W: float, H: float, D: float) -> None:

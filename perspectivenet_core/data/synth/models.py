@@ -6,17 +6,19 @@ from typing import Callable
 import numpy as np
 
 from ...categories import CLASS_TO_ID, CLASSES, typical_extents
+from . import beds as B
 from . import furniture as F
+from . import seating as C
 from . import smallobjects as S
 from .parts import ObjectModel, PartBuilder
 
 #: Part model of each of the 30 classes (bins share one model, storage furniture another).
 BUILDERS: dict[str, Callable[[PartBuilder, float, float, float], None]] = {
-    "recycle_bin": F.bin_, "garbage_bin": F.bin_, "toilet": F.toilet, "stool": F.stool,
+    "recycle_bin": F.bin_, "garbage_bin": F.bin_, "toilet": F.toilet, "stool": C.stool,
     "coffee_table": F.table, "endtable": F.table, "table": F.table, "desk": F.desk,
     "dresser": F.storage, "night_stand": F.storage, "drawer": F.storage, "cabinet": F.storage,
-    "bookshelf": F.shelf, "shelf": F.shelf, "bed": F.bed, "sofa": F.sofa, "sofa_chair": F.sofa,
-    "chair": F.chair, "cpu": S.cpu, "computer": S.computer, "paper": S.paper, "whiteboard": S.whiteboard,
+    "bookshelf": F.shelf, "shelf": F.shelf, "bed": B.bed, "sofa": C.sofa, "sofa_chair": C.sofa,
+    "chair": C.chair, "cpu": S.cpu, "computer": S.computer, "paper": S.paper, "whiteboard": S.whiteboard,
     "picture": S.picture, "painting": S.painting, "keyboard": S.keyboard, "sink": S.sink,
     "monitor": S.monitor, "lamp": S.lamp, "box": S.box, "pillow": S.pillow,
 }
