@@ -6,7 +6,7 @@ Each builder takes a :class:`PartBuilder` and target full extents ``W`` (x), ``H
 """
 from __future__ import annotations
 
-from .palettes import BOOKS, CERAMIC, FABRIC, METAL, PLASTIC, WOOD
+from .palettes import BOOKS, CERAMIC, METAL, PLASTIC, WOOD
 from .parts import PartBuilder
 
 #: Leg designs: square, round, tapered (narrower at the floor), turned (a round leg on a square block).
@@ -41,22 +41,28 @@ def four_legs(b: PartBuilder, x: float, z: float, h0: float, h1: float, t: float
 
 
 def table(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Top on four legs (optional apron, lower shelf or a pedestal column)."""
+    """Square or round top on four legs of a drawn design (optional apron, lower shelf) or a pedestal."""
     r = b.rng
     wood = b.slot("top", WOOD, "wood")
     legs = b.slot("legs", METAL, "metal") if r.random() < 0.35 else wood
     t = r.uniform(0.025, 0.05)
-    b.box(-W / 2, W / 2, H - t, H, -D / 2, D / 2, wood)
-    b.support(-W / 2, W / 2, -D / 2, D / 2, H)
-    if b.category == "table" and r.random() < 0.15:  # pedestal table
-        p = min(W, D) * 0.12
-        b.box(-p / 2, p / 2, 0.04, H - t, -p / 2, p / 2, legs)
-        b.box(-W * 0.3, W * 0.3, 0.0, 0.04, -D * 0.3, D * 0.3, legs)
+    round_top = r.random() < (0.2 if b.category == "table" else 0.3)
+    if round_top:  # round or oval top: a flat cylinder in the W × D box
+        b.cylinder(-W / 2, W / 2, H - t, H, -D / 2, D / 2, wood)
+    else:
+        b.box(-W / 2, W / 2, H - t, H, -D / 2, D / 2, wood)
+    b.support(-W * 0.35 if round_top else -W / 2, W * 0.35 if round_top else W / 2,
+              -D * 0.35 if round_top else -D / 2, D * 0.35 if round_top else D / 2, H)
+    if b.category == "table" and r.random() < (0.4 if round_top else 0.12):  # pedestal table
+        p = min(W, D) * r.uniform(0.08, 0.14)
+        b.cylinder(-p / 2, p / 2, 0.04, H - t, -p / 2, p / 2, legs)
+        b.cone(-W * 0.3, W * 0.3, 0.0, 0.06, -D * 0.3, D * 0.3, legs, r.uniform(0.3, 0.6))
         return
+    kind = LEG_KINDS[int(r.integers(len(LEG_KINDS)))] if legs == wood else ("square", "round")[int(r.integers(2))]
     lt = r.uniform(0.035, 0.07)
-    inset = r.uniform(0.0, 0.06)
-    b.legs(W / 2, D / 2, 0.0, H - t, lt, legs, inset)
-    if r.random() < 0.5:  # apron boards under the top
+    inset = min(W, D) * 0.14 if round_top else r.uniform(0.0, 0.06)
+    four_legs(b, W / 2, D / 2, 0.0, H - t, lt, legs, kind, inset)
+    if not round_top and r.random() < 0.5:  # apron boards under the top
         a, ah = inset + lt, min(0.09, H * 0.15)
         b.box(-W / 2 + a, W / 2 - a, H - t - ah, H - t, -D / 2 + inset, -D / 2 + inset + 0.02, wood)
         b.box(-W / 2 + a, W / 2 - a, H - t - ah, H - t, D / 2 - inset - 0.02, D / 2 - inset, wood)
@@ -146,6 +152,8 @@ def _handle(b: PartBuilder, cx: float, ch: float, z: float, w: float, slot: str,
         b.box(cx - w, cx + w, ch - 0.012, ch + 0.012, z - 0.022, z, slot)
 
 
+#: At most this many plates and cups stand on a china cabinet's shelf (part count: rendering cost).
+DISHES_PER_SHELF = 4
 #: Handle designs of storage furniture, drawn per object, and how far the deepest stands off its front.
 HANDLES = ("bar", "knob", "pull")
 HANDLE_DEPTH = 0.03
@@ -167,9 +175,54 @@ def _drawers(b: PartBuilder, x0: float, x1: float, h0: float, h1: float, z: floa
             _handle(b, cx, ch, z - 0.02, w, handle, kind)
 
 
+def _glazed_hutch(b: PartBuilder, cx: float, h0: float, h1: float, zf: float, zb: float, body: str) -> None:
+    """The open upper body of a china cabinet between h0 and h1.
+
+    Sides, back, shelves with plates and cups, and glazed doors (their frames; the glass is not drawn).
+    """
+    r = b.rng
+    t = 0.02
+    inside = b.slot("inside", WOOD, "wood") if r.random() < 0.5 else body
+    dish = b.slot("dish", CERAMIC, "ceramic")
+    for s in (-1, 1):
+        b.box(s * cx, s * (cx - t), h0, h1, zf, zb - 0.005, body)
+    b.box(-cx + t, cx - t, h0, h1, zb - 0.005 - t, zb - 0.005, inside)  # back
+    n = int(r.integers(2, 4))
+    step = (h1 - h0) / n
+    for i in range(n):
+        h = h0 + i * step
+        if i > 0:
+            b.box(-cx + t, cx - t, h - t / 2, h + t / 2, zf + 0.01, zb - 0.025, body)
+        x, hi = -cx + t + 0.03 + r.uniform(0.0, 0.15), h + t / 2
+        for _ in range(DISHES_PER_SHELF):  # a row of standing plates and cups
+            if x > cx - t - 0.26:
+                break
+            if r.random() < 0.6:
+                d = min(step - 0.04, r.uniform(0.16, 0.24))
+                zc = zb - 0.05
+                b.cylinder(x, x + d, hi, hi + d, zc - 0.02, zc, dish, axis="z")
+                x += d + r.uniform(0.01, 0.05)
+            else:
+                d = r.uniform(0.07, 0.1)
+                zc = zf + (zb - zf) * 0.45
+                b.cylinder(x, x + d, hi, hi + min(step - 0.04, d * r.uniform(0.8, 1.3)), zc - d / 2, zc + d / 2, dish)
+                x += d + r.uniform(0.02, 0.06)
+    nd = 1 if cx < 0.28 else 2
+    dw, m = 2 * cx / nd, 0.045
+    for i in range(nd):
+        x0, x1 = -cx + i * dw + 0.004, -cx + (i + 1) * dw - 0.004
+        for a, c in ((x0, x0 + m), (x1 - m, x1)):  # stiles
+            b.box(a, c, h0 + 0.004, h1 - 0.004, zf - 0.02, zf, body)
+        for a, c in ((h0 + 0.004, h0 + m), (h1 - m, h1 - 0.004)):  # rails
+            b.box(x0 + m, x1 - m, a, c, zf - 0.02, zf, body)
+
+
 def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Carcass on a plinth or legs under an overhanging top, with drawers (dresser, night_stand, drawer)
-    or doors (cabinet); fronts carry bar handles, knobs or pulls."""
+    """Carcass on a plinth or legs under an overhanging top, with drawers or doors.
+
+    Dressers, night stands and drawers get drawer layouts, cabinets doors (solid or panelled, or a china
+    cabinet's glazed upper part); fronts carry bar handles, knobs or pulls (:data:`HANDLES`).
+    """
     r = b.rng
     body = b.slot("body", WOOD, "wood")
     front = b.slot("front", WOOD, "wood") if r.random() < 0.3 else body
@@ -190,12 +243,17 @@ def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
         base = r.uniform(0.04, 0.1)
         b.box(-cx + 0.02, cx - 0.02, 0.0, base, zf + 0.03, D / 2 - 0.01, body)  # recessed plinth
     b.box(-W / 2, W / 2, H - top_t, H, zf - 0.02 - over, D / 2, body)
-    b.box(-cx, cx, base, H - top_t, zf, D / 2 - 0.005, body)
     h1 = H - top_t - 0.005
+    glazed = b.category == "cabinet" and H > 0.9 and r.random() < 0.45
+    hg = base + (h1 - base) * r.uniform(0.4, 0.55) if glazed else H - top_t
+    b.box(-cx, cx, base, hg, zf, D / 2 - 0.005, body)
+    if glazed:  # a china cabinet: glazed doors over shelves of dishes, solid doors below
+        _glazed_hutch(b, cx, hg, H - top_t, zf, D / 2, body)
+        h1 = hg - 0.005
     if b.category == "cabinet":
-        nd = 1 if W < 0.55 else (2 if W < 1.3 or r.random() < 0.5 else 4)
+        nd = 1 if W < 0.55 else (2 if W < 1.3 or glazed or r.random() < 0.5 else 4)
         hd = base
-        if r.random() < 0.35:  # a row of drawers above the doors
+        if not glazed and r.random() < 0.35:  # a row of drawers above the doors
             hd = h1 - min(0.18, (h1 - base) * 0.25)
             cols = max(1, nd // 2) if nd > 1 else 1
             cw = 2 * cx / cols

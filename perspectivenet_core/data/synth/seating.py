@@ -147,7 +147,7 @@ def _dining(b: PartBuilder, W: float, H: float, D: float, hs: float) -> None:
 
 
 def chair(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """A dining, office or stacking chair (:data:`CHAIR_TYPES`)."""
+    """One seat of a drawn type: dining, office or stacking, see :data:`CHAIR_TYPES`."""
     r = b.rng
     hs = H * r.uniform(0.5, 0.56)
     u, kind = r.random(), CHAIR_TYPES[-1][0]
@@ -178,7 +178,7 @@ def stool(b: PartBuilder, W: float, H: float, D: float) -> None:
 
 
 def sofa(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Base, seat and back cushions, arms (square, rolled or slim) on short feet (``sofa_chair``: one seat)."""
+    """Sofa: base, seat and back cushions, arms (square, rolled or slim) on short feet (``sofa_chair``: one seat)."""
     r = b.rng
     leather = r.random() < 0.3
     cover = b.slot("cover", PLASTIC, "leather") if leather else b.slot("cover", FABRIC, "fabric")
@@ -200,9 +200,9 @@ def sofa(b: PartBuilder, W: float, H: float, D: float) -> None:
     cw = (W - 2 * aw) / n
     for i in range(n):
         x0 = -W / 2 + aw + i * cw
-        b.rounded(x0 + 0.005, x0 + cw - 0.005, hs - ct, hs, -D / 2, zs - bc * 0.5, cushion, r.uniform(0.35, 0.55))
+        b.rounded(x0 + 0.005, x0 + cw - 0.005, hs - ct, hs, -D / 2, zs - bc * 0.5, cushion, r.uniform(0.25, 0.4))
         if hbk < H or r.random() < 0.6:  # loose back cushions
-            b.rounded(x0 + 0.01, x0 + cw - 0.01, hs - 0.02, H, zs - bc, zs, cushion, r.uniform(0.45, 0.7))
+            b.rounded(x0 + 0.01, x0 + cw - 0.01, hs - 0.02, H, zs - bc, zs, cushion, r.uniform(0.25, 0.45))
     ah = min(H, hs + r.uniform(0.12, 0.24))
     for s in (-1, 1):
         xo, xi = s * W / 2, s * (W / 2 - aw)
