@@ -47,7 +47,7 @@ def _office(b: PartBuilder, W: float, H: float, D: float, hs: float) -> None:
     b.box(-0.09, 0.09, hs - 0.09, hs - 0.06, -0.1, 0.1, frame)  # seat mechanism
     b.rounded(-W * 0.42, W * 0.42, hs - 0.06, hs + 0.02, -D * 0.42, D * 0.3, cover, r.uniform(0.35, 0.6))
     zb = D / 2 - D * 0.1  # the back rest's front; it reaches D/2
-    b.box(-0.03, 0.03, hs - 0.08, hs + 0.16, zb + 0.01, zb + 0.06, frame)  # back post
+    b.box(-0.03, 0.03, hs - 0.08, hs + 0.16, zb + 0.01, min(zb + 0.06, D / 2), frame)  # back post
     mesh = r.random() < 0.35
     back = b.slot("mesh", FABRIC, "dark") if mesh else cover
     hb0 = hs + r.uniform(0.08, 0.14)
@@ -58,10 +58,10 @@ def _office(b: PartBuilder, W: float, H: float, D: float, hs: float) -> None:
         b.rounded(-W * 0.4, W * 0.4, hb0, H, zb, zb + D * 0.1, back, r.uniform(0.35, 0.6))
     if r.random() < 0.6:  # armrests on uprights
         for s in (-1, 1):
-            x = s * W * 0.45
+            x = s * (W / 2 - 0.03)
             b.rounded(x - 0.03, x + 0.03, hs + 0.19, hs + 0.23, -D * 0.3, D * 0.12, wheel, 0.5)
             b.box(x - 0.015, x + 0.015, hs - 0.04, hs + 0.19, -D * 0.02, D * 0.04, frame)
-    b.support(-W * 0.4, W * 0.4, -D * 0.4, D * 0.25, hs + 0.02)
+    b.support(-W / 2 + 0.07, W / 2 - 0.07, -D * 0.4, D * 0.25, hs + 0.02)  # between the armrests
 
 
 def _stacking(b: PartBuilder, W: float, H: float, D: float, hs: float) -> None:
@@ -143,7 +143,7 @@ def _dining(b: PartBuilder, W: float, H: float, D: float, hs: float) -> None:
             x = sx * (W / 2 - lt / 2 - 0.01)
             b.box(x - lt / 2, x + lt / 2, hs + 0.2, hs + 0.23, -D / 2 + 0.04, D / 2 - bt, wood)
             b.cylinder(x - 0.012, x + 0.012, hs, hs + 0.2, -D / 2 + 0.06, -D / 2 + 0.085, wood)
-    b.support(-W / 2, W / 2, -D / 2, D / 2 - bt, hs)
+    b.support(-W / 2 + lt + 0.02, W / 2 - lt - 0.02, -D / 2, D / 2 - bt - 0.04, hs)  # inside arms and back
 
 
 def chair(b: PartBuilder, W: float, H: float, D: float) -> None:
