@@ -24,9 +24,10 @@ def _headboard(b: PartBuilder, W: float, top: float, Hh: float, z0: float, z1: f
             b.box(s * W / 2, s * (W / 2 - pw), 0.0, top, z0, z1, frame)
         b.rounded(-W / 2, W / 2, top - 0.05, Hh, z0, z1, soft, r.uniform(0.3, 0.5))
         return
-    for s in (-1, 1):  # corner posts, round or square
+    for s in (-1, 1):  # corner posts, round (with a ball finial) or square
         if kind == "posts":
-            b.cylinder(s * W / 2, s * (W / 2 - pw), 0.0, Hh, z0, z1, frame)
+            b.cylinder(s * W / 2, s * (W / 2 - pw), 0.0, Hh - pw, z0, z1, frame)
+            b.rounded(s * W / 2, s * (W / 2 - pw), Hh - pw, Hh, z0, z1, frame, 1.0)
         else:
             b.box(s * W / 2, s * (W / 2 - pw), 0.0, Hh, z0, z1, frame)
     x0, x1 = -W / 2 + pw, W / 2 - pw
@@ -39,7 +40,7 @@ def _headboard(b: PartBuilder, W: float, top: float, Hh: float, z0: float, z1: f
             cx = x0 + (i + 0.5) * gap
             b.box(cx - gap * 0.22, cx + gap * 0.22, top + 0.06, Hh - 0.08, z0 + 0.01, z1 - 0.01, frame)
     else:
-        b.box(x0, x1, top - 0.05, Hh - (0.03 if kind == "panel" else 0.06), z0 + 0.005, z1 - 0.005, frame)
+        b.box(x0, x1, top - 0.05, Hh - (0.03 if kind == "panel" else pw + 0.03), z0 + 0.005, z1 - 0.005, frame)
 
 
 def bed(b: PartBuilder, W: float, H: float, D: float) -> None:
@@ -80,8 +81,8 @@ def bed(b: PartBuilder, W: float, H: float, D: float) -> None:
     step = (W - 2 * o) / n
     for i in range(n):
         x0 = -W / 2 + o + i * step
-        b.rounded(x0, x0 + step * 1.05 if i < n - 1 else x0 + step, hm - 0.03, hm + r.uniform(0.03, 0.09),
-                  zf + 0.01, zd, duvet, r.uniform(0.5, 0.8))
+        b.rounded(x0, x0 + step * 1.05 if i < n - 1 else x0 + step, hm - 0.03, hm + r.uniform(0.04, 0.07),
+                  zf + 0.01, zd, duvet, r.uniform(0.35, 0.6))
     for s in (-1, 1):
         b.rounded(s * W / 2, s * (W / 2 - o - 0.015), hm - drop, hm + 0.03, zf + 0.02, zd, duvet, 0.5)
     b.rounded(-W / 2 + 0.01, W / 2 - 0.01, hm - drop, hm + 0.03, zf, zf + o + 0.02, duvet, 0.5)
@@ -96,7 +97,13 @@ def bed(b: PartBuilder, W: float, H: float, D: float) -> None:
         b.rounded(x0 + 0.02, x0 + pw - 0.02, hm - 0.01, hm + ph, zb - pd - 0.02, zb - 0.01, pillow,
                   r.uniform(0.75, 1.0))
     _headboard(b, W, top, Hh, zb, D / 2, frame, frame, HEADBOARDS[int(r.integers(len(HEADBOARDS)))])
-    if footboard:
+    if footboard:  # a low board, between round posts on some beds
         fh = hm + r.uniform(0.02, 0.15)
-        b.box(-W / 2, W / 2, 0.0, fh, -D / 2, zf, frame)
+        if r.random() < 0.5:
+            pw = min(0.08, ht * 1.2)
+            for sx in (-1, 1):
+                b.cylinder(sx * W / 2, sx * (W / 2 - pw), 0.0, min(fh + 0.15, Hh), -D / 2, zf, frame)
+            b.box(-W / 2 + pw, W / 2 - pw, hf, fh, -D / 2 + 0.005, zf - 0.005, frame)
+        else:
+            b.box(-W / 2, W / 2, 0.0, fh, -D / 2, zf, frame)
     b.support(-W / 2 + o, W / 2 - o, zd, zb, hm + ph)

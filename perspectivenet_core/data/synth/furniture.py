@@ -152,6 +152,8 @@ def _handle(b: PartBuilder, cx: float, ch: float, z: float, w: float, slot: str,
         b.box(cx - w, cx + w, ch - 0.012, ch + 0.012, z - 0.022, z, slot)
 
 
+#: Cabinets taller than this (m) may be china cabinets: glazed doors over shelves of dishes.
+GLAZED_MIN_HEIGHT = 0.75
 #: At most this many plates and cups stand on a china cabinet's shelf (part count: rendering cost).
 DISHES_PER_SHELF = 4
 #: Handle designs of storage furniture, drawn per object, and how far the deepest stands off its front.
@@ -244,7 +246,7 @@ def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
         b.box(-cx + 0.02, cx - 0.02, 0.0, base, zf + 0.03, D / 2 - 0.01, body)  # recessed plinth
     b.box(-W / 2, W / 2, H - top_t, H, zf - 0.02 - over, D / 2, body)
     h1 = H - top_t - 0.005
-    glazed = b.category == "cabinet" and H > 0.9 and r.random() < 0.45
+    glazed = b.category == "cabinet" and H > GLAZED_MIN_HEIGHT and r.random() < 0.5
     hg = base + (h1 - base) * r.uniform(0.4, 0.55) if glazed else H - top_t
     b.box(-cx, cx, base, hg, zf, D / 2 - 0.005, body)
     if glazed:  # a china cabinet: glazed doors over shelves of dishes, solid doors below
