@@ -154,6 +154,8 @@ def _handle(b: PartBuilder, cx: float, ch: float, z: float, w: float, slot: str,
 
 #: Cabinets taller than this (m) may be china cabinets: glazed doors over shelves of dishes.
 GLAZED_MIN_HEIGHT = 0.75
+#: Share of those upper bodies that are open shelves of books and binders instead.
+BOOK_HUTCH = 0.35
 #: At most this many plates and cups stand on a china cabinet's shelf (part count: rendering cost).
 DISHES_PER_SHELF = 4
 #: Handle designs of storage furniture, drawn per object, and how far the deepest stands off its front.
@@ -178,13 +180,30 @@ def _drawers(b: PartBuilder, x0: float, x1: float, h0: float, h1: float, z: floa
 
 
 def _glazed_hutch(b: PartBuilder, cx: float, h0: float, h1: float, zf: float, zb: float, body: str) -> None:
-    """The open upper body of a china cabinet between h0 and h1.
+    """The open upper body of a cabinet between h0 and h1: a china cabinet or an open hutch of binders.
 
-    Sides, back, shelves with plates and cups, and glazed doors (their frames; the glass is not drawn).
+    Sides, back, shelves with plates and cups behind glazed doors (their frames; the glass is not
+    drawn), or open shelves of books and binders.
     """
     r = b.rng
     t = 0.02
     inside = b.slot("inside", WOOD, "wood") if r.random() < 0.5 else body
+    if r.random() < BOOK_HUTCH:
+        books = b.slot("books", BOOKS, "plastic")
+        for s in (-1, 1):
+            b.box(s * cx, s * (cx - t), h0, h1, zf, zb - 0.005, body)
+        b.box(-cx + t, cx - t, h0, h1, zb - 0.005 - t, zb - 0.005, inside)
+        n = int(r.integers(1, 3))
+        step = (h1 - h0) / n
+        for i in range(n):
+            h = h0 + i * step
+            if i > 0:
+                b.box(-cx + t, cx - t, h - t / 2, h + t / 2, zf, zb - 0.025, body)
+            fill = r.uniform(0.4, 0.95) * (2 * cx - 2 * t)
+            x0 = -cx + t + r.uniform(0.0, 2 * cx - 2 * t - fill)
+            b.box(x0, x0 + fill, h + t / 2, h + t / 2 + min(step - 0.03, r.uniform(0.2, 0.3)), zf + 0.03,
+                  zb - 0.03, books)
+        return
     dish = b.slot("dish", CERAMIC, "ceramic")
     for s in (-1, 1):
         b.box(s * cx, s * (cx - t), h0, h1, zf, zb - 0.005, body)
@@ -227,7 +246,7 @@ def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
     """
     r = b.rng
     body = b.slot("body", WOOD, "wood")
-    front = b.slot("front", WOOD, "wood") if r.random() < 0.3 else body
+    front = b.slot("front", WOOD, "wood") if r.random() < 0.45 else body
     handle = b.slot("handle", METAL, "metal")
     kind = HANDLES[int(r.integers(len(HANDLES)))]
     top_t = r.uniform(0.02, 0.035)
@@ -246,7 +265,7 @@ def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
         b.box(-cx + 0.02, cx - 0.02, 0.0, base, zf + 0.03, D / 2 - 0.01, body)  # recessed plinth
     b.box(-W / 2, W / 2, H - top_t, H, zf - 0.02 - over, D / 2, body)
     h1 = H - top_t - 0.005
-    glazed = b.category == "cabinet" and H > GLAZED_MIN_HEIGHT and r.random() < 0.5
+    glazed = b.category == "cabinet" and H > GLAZED_MIN_HEIGHT and r.random() < 0.55
     hg = base + (h1 - base) * r.uniform(0.4, 0.55) if glazed else H - top_t
     b.box(-cx, cx, base, hg, zf, D / 2 - 0.005, body)
     if glazed:  # a china cabinet: glazed doors over shelves of dishes, solid doors below
@@ -267,7 +286,7 @@ def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
         panel = r.random() < 0.5
         for i in range(nd):
             x0 = -cx + i * dw
-            b.box(x0 + 0.004, x0 + dw - 0.004, hd + 0.004, h1 - 0.004, zf - 0.02, zf, front)
+            b.box(x0 + 0.006, x0 + dw - 0.006, hd + 0.006, h1 - 0.006, zf - 0.02, zf, front)
             if panel:  # raised centre panel of a frame-and-panel door
                 m = min(0.07, dw * 0.15)
                 b.rounded(x0 + m, x0 + dw - m, hd + m, h1 - m, zf - 0.03, zf - 0.02, front, 0.3)
