@@ -7,6 +7,8 @@ import numpy as np
 
 from ...categories import CLASS_TO_ID, CLASSES, typical_extents
 from . import furniture as F
+from . import lamps as L
+from . import sinks as K
 from . import smallobjects as S
 from .parts import ObjectModel, PartBuilder
 
@@ -17,8 +19,8 @@ BUILDERS: dict[str, Callable[[PartBuilder, float, float, float], None]] = {
     "dresser": F.storage, "night_stand": F.storage, "drawer": F.storage, "cabinet": F.storage,
     "bookshelf": F.shelf, "shelf": F.shelf, "bed": F.bed, "sofa": F.sofa, "sofa_chair": F.sofa,
     "chair": F.chair, "cpu": S.cpu, "computer": S.computer, "paper": S.paper, "whiteboard": S.whiteboard,
-    "picture": S.picture, "painting": S.painting, "keyboard": S.keyboard, "sink": S.sink,
-    "monitor": S.monitor, "lamp": S.lamp, "box": S.box, "pillow": S.pillow,
+    "picture": S.picture, "painting": S.painting, "keyboard": S.keyboard, "sink": K.sink,
+    "monitor": S.monitor, "lamp": L.lamp, "box": S.box, "pillow": S.pillow,
 }
 assert set(BUILDERS) == set(CLASSES), "every class needs a part model"
 

@@ -67,24 +67,100 @@ def paper(base, q, axis, size, phase):
     return base * np.where(line & margin & (axis != 0), 0.55, 1.0)[None].astype(np.float32)
 
 
+def _rect(s: np.ndarray, t: np.ndarray, s0, t0, s1, t1) -> np.ndarray:
+    """Points whose normalised face coordinates lie in ``[s0, s1] × [t0, t1]``."""
+    return (s >= s0) & (s <= s1) & (t >= t0) & (t <= t1)
+
+
+def _scenery(s: np.ndarray, t: np.ndarray, seed: np.ndarray) -> np.ndarray:
+    """A bright landscape picture (3, N) over normalised coordinates: sky, hills or sea, a sun, a subject."""
+    horizon = 0.4 + 0.25 * _hash(seed * 1.3)
+    sky_top = np.stack([0.25 + 0.3 * _hash(seed + 1.0), 0.5 + 0.2 * _hash(seed + 2.0), 0.85 + 0.1 * _hash(seed)])
+    sky = sky_top + (1.0 - sky_top) * (0.8 * t / horizon)[None]
+    ground_col = np.stack([0.2 + 0.5 * _hash(seed + 4.0), 0.35 + 0.35 * _hash(seed + 5.0), 0.15 + 0.5 * _hash(seed + 6.0)])
+    hill = horizon + 0.08 * np.sin(s * (4.0 + 6.0 * _hash(seed + 7.0)) + seed)
+    ground = ground_col * (1.0 - 0.4 * np.clip((t - hill) / (1.0 - hill + 1e-3), 0.0, 1.0))[None]
+    img = np.where((t > hill)[None], ground, sky)
+    sx, sy = 0.2 + 0.6 * _hash(seed + 8.0), 0.15 + 0.15 * _hash(seed + 9.0)
+    sun = (s - sx) ** 2 + ((t - sy) * 0.7) ** 2 < 0.006
+    img = np.where(sun[None], np.float32(0.98), img)
+    cx = 0.25 + 0.5 * _hash(seed + 10.0)  # a subject: a tree, a building or a person in front
+    subj = (np.abs(s - cx) < 0.05 + 0.08 * _hash(seed + 11.0)) & (t > hill - 0.25 * _hash(seed + 12.0) - 0.1)
+    subj_col = np.stack([0.15 + 0.6 * _hash(seed + k) for k in (13.0, 14.0, 15.0)])
+    return np.where(subj[None], subj_col, img)
+
+
 def screen(base, q, axis, size, phase):
-    """Dark glass; half the screens show a bright desktop with windows."""
-    u, v = _face_uv(q, axis)
-    on = (phase % 2.0) > 1.0
-    desk = np.stack([0.25 + 0.2 * np.sin(u * 3 + phase), 0.4 + 0.1 * np.sin(v * 4), 0.7 + 0.1 * np.sin(phase)])
-    win = (np.sin(u * 9.0 + phase) > 0.2) & (np.sin(v * 7.0 + phase * 1.3) > 0.1)
-    desk = np.where(win[None], np.float32(0.92), desk)
-    return np.where(on[None], desk, base * 0.6).astype(np.float32)
+    """What a screen shows on its front face (−z): a desktop with windows, a document, a web page, a picture.
+
+    The mode follows the part's phase; one screen in twelve is off (dark glass with a faint sheen).
+    Coordinates are normalised over the face: ``s`` 0..1 left to right, ``t`` 0..1 top to bottom.
+    """
+    s = q[0] / np.maximum(size[0], 1e-3) + 0.5
+    t = q[1] / np.maximum(size[1], 1e-3) + 0.5
+    h = _hash(np.floor(phase * 7.0) + 0.5)
+    mode = np.floor(h * 12.0)  # 0..11: 0 off, 1-5 desktop, 6-7 document, 8-9 web page, 10-11 picture
+    seed = np.floor(phase * 13.0)
+    # Desktop: a wallpaper (gradient or scenery), one to three windows, a taskbar.
+    wall_top = np.stack([0.1 + 0.3 * _hash(seed + 1.0), 0.3 + 0.3 * _hash(seed + 2.0), 0.6 + 0.35 * _hash(seed + 3.0)])
+    paper_ = wall_top * (0.6 + 0.5 * t)[None] + np.float32(0.1) * np.sin(s * 5.0 + t * 3.0 + seed)[None]
+    img = np.where((_hash(seed + 4.0) < 0.4)[None], _scenery(s, t, seed), paper_)
+    title = np.stack([0.15 + 0.2 * _hash(seed + 5.0), 0.3 + 0.3 * _hash(seed + 6.0), 0.55 + 0.3 * _hash(seed + 7.0)])
+    for k in range(3):
+        w0 = 0.05 + 0.35 * _hash(seed + 11.0 * k + 20.0)
+        h0 = 0.05 + 0.3 * _hash(seed + 11.0 * k + 21.0)
+        w1 = np.minimum(w0 + 0.35 + 0.3 * _hash(seed + 11.0 * k + 22.0), 0.97)
+        h1 = np.minimum(h0 + 0.3 + 0.35 * _hash(seed + 11.0 * k + 23.0), 0.9)
+        shown = _hash(seed + 11.0 * k + 24.0) < (0.9 if k == 0 else 0.55)
+        inside = shown & _rect(s, t, w0, h0, w1, h1)
+        bar = inside & (t < h0 + 0.06)
+        text = inside & ~bar & (np.sin((t - h0) * 140.0) > 0.3) & (s < w0 + (w1 - w0) * (0.5 + 0.4 * _hash(
+            np.floor((t - h0) * 45.0) + seed))) & (s > w0 + 0.03)
+        img = np.where(inside[None], np.float32(0.95), img)
+        img = np.where(bar[None], title, img)
+        img = np.where(text[None], np.float32(0.35), img)
+    img = np.where((t > 0.95)[None], np.stack([0.1 + 0 * s, 0.12 + 0 * s, 0.16 + 0 * s]), img)
+    # Document: a white page with a toolbar and lines of text.
+    line = (np.sin(t * 150.0) > 0.2) & (s > 0.1) & (s < 0.3 + 0.6 * _hash(np.floor(t * 48.0) + seed)) & (t > 0.16)
+    doc = np.where(line[None], np.float32(0.3), np.float32(0.97)) + 0 * base
+    doc = np.where((t < 0.1)[None], title * 1.2, doc)
+    doc = np.where(((t >= 0.1) & (t < 0.14))[None], np.float32(0.85), doc)
+    # Web page: a coloured header, picture tiles and text columns.
+    tile = _rect(s, t, 0.06, 0.2, 0.94, 0.55) & (np.sin(s * 18.0 + 1.0) > -0.7)
+    tile_col = np.stack([_hash(np.floor(s * 3.0) + seed + k) * 0.7 + 0.2 for k in (30.0, 31.0, 32.0)])
+    web = np.where(tile[None], tile_col, doc * 0 + np.float32(0.96))
+    web_text = (t > 0.62) & (np.sin(t * 150.0) > 0.3) & (np.sin(s * 6.3) > -0.9) & (s > 0.06) & (s < 0.94)
+    web = np.where(web_text[None], np.float32(0.4), web)
+    web = np.where((t < 0.13)[None], title, web)
+    pic = _scenery(s, t, seed + 50.0)
+    off = base * np.float32(0.5) + np.float32(0.06) * np.clip(1.0 - s - t, 0.0, 1.0)[None]
+    out = np.where((mode == 0)[None], off, np.where((mode <= 5)[None], img, np.where(
+        (mode <= 7)[None], doc, np.where((mode <= 9)[None], web, pic))))
+    return np.where((axis == 2)[None], out, base).clip(0.0, 1.0).astype(np.float32)
 
 
 def photo(base, q, axis, size, phase):
-    """A blocky photograph: random colours on a coarse grid with a horizon-like gradient."""
+    """A photograph on the large face: a landscape, a portrait (a head and shoulders) or a group of blocks."""
     u, v = _face_uv(q, axis)
-    cu, cv = np.floor(u * 12.0), np.floor(v * 12.0)
-    cols = np.stack([_hash(cu * 7.1 + cv * 3.3 + phase + k) for k in (0.0, 1.7, 3.9)])
-    grad = (0.5 + 0.5 * np.sin(v * 4.0 + phase))[None]
-    tint = np.stack([0.6 + 0.3 * np.sin(phase + k) for k in (0, 2, 4)])
-    return (0.35 * cols + 0.65 * grad * tint).astype(np.float32)
+    big = np.maximum(size[0], 1e-3), np.maximum(np.where(axis == 1, size[2], size[1]), 1e-3)
+    s, t = u / big[0] + 0.5, v / big[1] + 0.5
+    seed = np.floor(phase * 13.0)
+    mode = np.floor(_hash(seed + 0.5) * 3.0)
+    land = _scenery(s, t, seed)
+    bg = np.stack([0.3 + 0.5 * _hash(seed + k) for k in (1.0, 2.0, 3.0)]) * (0.7 + 0.3 * t)[None]
+    skin = np.stack([0.85 + 0 * s, 0.65 + 0.1 * _hash(seed + 4.0) + 0 * s, 0.5 + 0.1 * _hash(seed + 5.0) + 0 * s])
+    skin = skin * (0.55 + 0.45 * _hash(seed + 6.0))
+    head = (s - 0.5) ** 2 / 0.02 + (t - 0.38) ** 2 / 0.035 < 1.0
+    hair = ((s - 0.5) ** 2 / 0.025 + (t - 0.3) ** 2 / 0.03 < 1.0) & ~head | (head & (t < 0.26))
+    body = ((s - 0.5) ** 2 / 0.09 + (t - 1.0) ** 2 / 0.16 < 1.0)
+    shirt = np.stack([_hash(seed + k) * 0.8 + 0.1 for k in (7.0, 8.0, 9.0)])
+    portrait = np.where(body[None], shirt, np.where(hair[None], np.float32(0.12) + 0.2 * skin,
+                                                    np.where(head[None], skin, bg)))
+    cu, cv = np.floor(s * 4.0), np.floor(t * 3.0)
+    blocks = np.stack([_hash(cu * 7.1 + cv * 3.3 + seed + k) for k in (0.0, 1.7, 3.9)]) * 0.7 + 0.2
+    blocks = blocks * (0.8 + 0.2 * np.sin(s * 20.0 + t * 9.0))[None]
+    out = np.where((mode == 0)[None], land, np.where((mode == 1)[None], portrait, blocks))
+    return np.clip(out, 0.0, 1.0).astype(np.float32)
 
 
 def paint(base, q, axis, size, phase):
