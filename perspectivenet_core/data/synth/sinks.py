@@ -4,16 +4,19 @@ Same conventions as furniture.py: extents ``W`` (x), ``H`` (height), ``D`` (z), 
 towards −z, back (the wall, the tap) at +z; every sink's parts fill exactly
 ``[−W/2, W/2] × [0, H] × [−D/2, D/2]``. A basin is a rim (four walls, the back one a
 deck carrying the tap) around a bowl whose rounded underside is its outer shell and
-whose floor, with a drain, is seen through the opening. The tap (a mixer: a body, a
+whose floor, with a drain, is seen through the opening; a vessel basin on a counter
+is a rounded or round-walled bowl whose inside is drawn as shaded ellipses. The tap (a mixer: a body, a
 spout and a lever, or a spout between two cross handles) reaches the top ``H``.
 """
 from __future__ import annotations
+
+import math
 
 from .palettes import CERAMIC, METAL, PLAIN, WOOD
 from .parts import PartBuilder
 
 #: Share of tall sinks (``H`` > 0.5 m) built as vanity units (a cabinet under the basin).
-VANITY = 0.45
+VANITY = 0.3
 
 
 def sink(b: PartBuilder, W: float, H: float, D: float) -> None:
@@ -37,9 +40,38 @@ def sink(b: PartBuilder, W: float, H: float, D: float) -> None:
             else:
                 b.cylinder(-pw / 2, pw / 2, 0.0, rim - bowl_h * 0.5, z0, D / 2, col)
             _basin(b, W, rim - bowl_h, rim, D, ceramic, shell=True)
+    elif r.random() < 0.6:
+        _vessel(b, W, rim, D, ceramic)
     else:
-        _basin(b, W, 0.0, rim, D, ceramic, shell=r.random() < 0.6)
+        _basin(b, W, 0.0, rim, D, ceramic, shell=r.random() < 0.5)
     _tap(b, W, rim, H, D)
+
+
+def _vessel(b: PartBuilder, W: float, h1: float, D: float, slot: str) -> None:
+    """A bowl standing on the counter: a rounded body, its inside two shaded ellipses and a drain.
+
+    The back deck (the tap's) spans the full width behind the bowl.
+    """
+    r = b.rng
+    back = r.uniform(0.07, 0.1)
+    deck = b.slot("deck", CERAMIC, "ceramic")
+    b.box(-W / 2, W / 2, 0.0, 0.02, D / 2 - back, D / 2, deck)
+    bd = D - back * 0.6
+    bz = -D / 2 + bd / 2
+    if r.random() < 0.5:
+        p = r.uniform(0.35, 0.6)
+        b.rounded(-W / 2, W / 2, 0.0, h1 - 0.003, -D / 2, -D / 2 + bd, slot, p)
+        k = 0.92 * math.sqrt(1.0 - 1.0 / (math.sqrt(3) - p * (math.sqrt(3) - 1)) ** 2)  # the flat top's radius
+    else:  # a round-walled bowl
+        b.cone(-W / 2, W / 2, 0.0, h1 - 0.003, -D / 2, -D / 2 + bd, slot, r.uniform(1.15, 1.4))
+        k = 0.85
+    wall = b.slot("wall", PLAIN, "basin_inside")
+    bowl = b.slot("bowl", PLAIN, "basin_floor")
+    b.cylinder(-W / 2 * k, W / 2 * k, h1 - 0.003, h1 - 0.002, bz - bd / 2 * k, bz + bd / 2 * k, wall)
+    b.cylinder(-W / 2 * k * 0.6, W / 2 * k * 0.6, h1 - 0.002, h1 - 0.001, bz - bd / 2 * k * 0.6,
+               bz + bd / 2 * k * 0.6, bowl)
+    drain = b.slot("drain", PLAIN, "metal")
+    b.cylinder(-0.02, 0.02, h1 - 0.001, h1, bz - 0.02, bz + 0.02, drain)
 
 
 def _basin(b: PartBuilder, W: float, h0: float, h1: float, D: float, slot: str, shell: bool) -> None:

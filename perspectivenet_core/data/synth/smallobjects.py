@@ -23,7 +23,7 @@ def monitor(b: PartBuilder, W: float, H: float, D: float) -> None:
     b.box(-W / 2, W / 2, p0, H, pz, pz + pd, case)
     b.box(-W / 2 + bz, W / 2 - bz, p0 + bz * chin, H - bz, pz - 0.002, pz, screen)
     hw, hh = W * r.uniform(0.4, 0.7), ph * r.uniform(0.4, 0.7)  # housing at the back
-    hd = min(r.uniform(0.015, 0.04), D / 2 - pz - pd - 0.01)
+    hd = min(r.uniform(0.015, 0.04), D / 2 - pz - pd - 0.04)  # leaves room for the neck
     hc = p0 + ph * 0.5
     b.rounded(-hw / 2, hw / 2, hc - hh / 2, hc + hh / 2, pz + pd, pz + pd + hd, case, 0.5)
     back = pz + pd + hd  # the neck rises behind the housing
@@ -78,7 +78,11 @@ def computer(b: PartBuilder, W: float, H: float, D: float) -> None:
     bt, lt = r.uniform(0.012, 0.02), r.uniform(0.006, 0.01)  # deck and lid thickness
     zl = D / 2 - lt  # lid front
     b.rounded(-W / 2, W / 2, 0.0, bt, -D / 2, zl, case, 0.2)
-    b.box(-W / 2, W / 2, bt * 0.5, H, zl, D / 2, case)
+    b.box(-W / 2, W / 2, bt * 0.5, H, zl, D / 2 - 0.001, case)
+    logo = b.slot("logo", PLASTIC, "laptop") if r.random() < 0.5 else b.slot("logo", GLOW, "led")
+    lw = W * r.uniform(0.08, 0.14)  # a logo on the back of the lid
+    lh = bt + (H - bt) * 0.55
+    b.cylinder(-lw / 2, lw / 2, lh - lw / 2, lh + lw / 2, D / 2 - 0.001, D / 2, logo, axis="z")
     b.cylinder(-W * 0.42, W * 0.42, 0.0, bt + 0.006, zl - 0.012, zl, case, axis="x")  # hinge
     kd = (D - lt) * r.uniform(0.42, 0.5)
     km = W * r.uniform(0.06, 0.1)

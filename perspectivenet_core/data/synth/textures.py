@@ -99,7 +99,7 @@ def screen(base, q, axis, size, phase):
     s = q[0] / np.maximum(size[0], 1e-3) + 0.5
     t = q[1] / np.maximum(size[1], 1e-3) + 0.5
     h = _hash(np.floor(phase * 7.0) + 0.5)
-    mode = np.floor(h * 12.0)  # 0..11: 0 off, 1-5 desktop, 6-7 document, 8-9 web page, 10-11 picture
+    mode = np.floor(h * 12.0)  # 0..11: 0 off, 1-6 desktop, 7 document, 8-9 web page, 10-11 picture
     seed = np.floor(phase * 13.0)
     # Desktop: a wallpaper (gradient or scenery), one to three windows, a taskbar.
     wall_top = np.stack([0.1 + 0.3 * _hash(seed + 1.0), 0.3 + 0.3 * _hash(seed + 2.0), 0.6 + 0.35 * _hash(seed + 3.0)])
@@ -134,7 +134,7 @@ def screen(base, q, axis, size, phase):
     web = np.where((t < 0.13)[None], title, web)
     pic = _scenery(s, t, seed + 50.0)
     off = base * np.float32(0.5) + np.float32(0.06) * np.clip(1.0 - s - t, 0.0, 1.0)[None]
-    out = np.where((mode == 0)[None], off, np.where((mode <= 5)[None], img, np.where(
+    out = np.where((mode == 0)[None], off, np.where((mode <= 6)[None], img, np.where(
         (mode <= 7)[None], doc, np.where((mode <= 9)[None], web, pic))))
     return np.where((axis == 2)[None], out, base).clip(0.0, 1.0).astype(np.float32)
 
