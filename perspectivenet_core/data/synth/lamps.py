@@ -20,7 +20,7 @@ TORCHIERE = 0.25
 
 
 def lamp(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """A table lamp, a floor lamp (``H`` ≥ 1 m) or a desk lamp with an arm."""
+    """A table lamp, a desk lamp with an arm, or (``H`` ≥ 1 m) a floor lamp."""
     r = b.rng
     lit = r.random() < LIT
     if H < 1.0 and r.random() < DESK_LAMP:

@@ -217,7 +217,7 @@ def whiteboard(b: PartBuilder, W: float, H: float, D: float) -> None:
 
 
 def box(b: PartBuilder, W: float, H: float, D: float) -> None:
-    """Cardboard box (taped, labelled, or with open flaps) or a plastic storage box with a lid."""
+    """A cardboard box, taped and labelled or with open flaps, or a plastic storage box with a lid."""
     r = b.rng
     kind = r.choice(["taped", "open", "storage"], p=[0.55, 0.25, 0.2])
     if kind == "storage":

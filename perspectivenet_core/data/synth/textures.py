@@ -77,7 +77,8 @@ def _scenery(s: np.ndarray, t: np.ndarray, seed: np.ndarray) -> np.ndarray:
     horizon = 0.4 + 0.25 * _hash(seed * 1.3)
     sky_top = np.stack([0.25 + 0.3 * _hash(seed + 1.0), 0.5 + 0.2 * _hash(seed + 2.0), 0.85 + 0.1 * _hash(seed)])
     sky = sky_top + (1.0 - sky_top) * (0.8 * t / horizon)[None]
-    ground_col = np.stack([0.2 + 0.5 * _hash(seed + 4.0), 0.35 + 0.35 * _hash(seed + 5.0), 0.15 + 0.5 * _hash(seed + 6.0)])
+    ground_col = np.stack([0.2 + 0.5 * _hash(seed + 4.0), 0.35 + 0.35 * _hash(seed + 5.0),
+                           0.15 + 0.5 * _hash(seed + 6.0)])
     hill = horizon + 0.08 * np.sin(s * (4.0 + 6.0 * _hash(seed + 7.0)) + seed)
     ground = ground_col * (1.0 - 0.4 * np.clip((t - hill) / (1.0 - hill + 1e-3), 0.0, 1.0))[None]
     img = np.where((t > hill)[None], ground, sky)
