@@ -5,7 +5,7 @@ towards −z, back (the wall, the tap) at +z; every sink's parts fill exactly
 ``[−W/2, W/2] × [0, H] × [−D/2, D/2]``. A basin is a rim (four walls, the back one a
 deck carrying the tap) around a bowl whose rounded underside is its outer shell and
 whose floor, with a drain, is seen through the opening; a vessel basin on a counter
-is a rounded or round-walled bowl whose inside is drawn as shaded ellipses. The tap (a mixer: a body, a
+is a rounded bowl whose inside is drawn as shaded ellipses. The tap (a mixer: a body, a
 spout and a lever, or a spout between two cross handles) reaches the top ``H``.
 """
 from __future__ import annotations
@@ -58,13 +58,9 @@ def _vessel(b: PartBuilder, W: float, h1: float, D: float, slot: str) -> None:
     b.box(-W / 2, W / 2, 0.0, 0.02, D / 2 - back, D / 2, deck)
     bd = D - back * 0.6
     bz = -D / 2 + bd / 2
-    if r.random() < 0.5:
-        p = r.uniform(0.35, 0.6)
-        b.rounded(-W / 2, W / 2, 0.0, h1 - 0.003, -D / 2, -D / 2 + bd, slot, p)
-        k = 0.92 * math.sqrt(1.0 - 1.0 / (math.sqrt(3) - p * (math.sqrt(3) - 1)) ** 2)  # the flat top's radius
-    else:  # a round-walled bowl
-        b.cone(-W / 2, W / 2, 0.0, h1 - 0.003, -D / 2, -D / 2 + bd, slot, r.uniform(1.15, 1.4))
-        k = 0.85
+    p = r.uniform(0.35, 0.6)
+    b.rounded(-W / 2, W / 2, 0.0, h1 - 0.003, -D / 2, -D / 2 + bd, slot, p)
+    k = 0.92 * math.sqrt(1.0 - 1.0 / (math.sqrt(3) - p * (math.sqrt(3) - 1)) ** 2)  # the flat top's radius
     wall = b.slot("wall", PLAIN, "basin_inside")
     bowl = b.slot("bowl", PLAIN, "basin_floor")
     b.cylinder(-W / 2 * k, W / 2 * k, h1 - 0.003, h1 - 0.002, bz - bd / 2 * k, bz + bd / 2 * k, wall)
@@ -122,8 +118,8 @@ def _tap(b: PartBuilder, W: float, rim: float, H: float, D: float) -> None:
     r = b.rng
     metal = b.slot("tap", METAL, "chrome")
     tz = D / 2 - r.uniform(0.035, 0.05)
-    tw = r.uniform(0.025, 0.035)
-    spout = r.uniform(0.09, 0.13)
+    tw = r.uniform(0.03, 0.045)
+    spout = r.uniform(0.11, 0.16)
     b.cylinder(-tw / 2, tw / 2, rim, H - 0.012, tz - tw / 2, tz + tw / 2, metal)
     sw = tw * 0.6
     b.cylinder(-sw / 2, sw / 2, H - 0.012 - sw * 1.5, H - 0.012 - sw * 0.5, tz - spout, tz, metal, axis="z")
