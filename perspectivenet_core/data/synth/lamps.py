@@ -3,7 +3,7 @@
 Same conventions as furniture.py: extents ``W`` (x), ``H`` (height), ``D`` (z), front
 towards −z; every lamp's parts fill exactly ``[−W/2, W/2] × [0, H] × [−D/2, D/2]``.
 A lamp is a base (a disc, a cone, a vase or a column), a stem, and a shade (a cone
-narrowing upwards or a drum) whose top opening shows its inside; half the lamps are
+narrowing upwards or a drum) whose top and bottom openings show its inside; half the lamps are
 lit: the inside glows and a bulb shows under the shade.
 """
 from __future__ import annotations
@@ -41,8 +41,9 @@ def _shade(b: PartBuilder, W: float, D: float, h0: float, h1: float, lit: bool) 
         b.cone(-W / 2, W / 2, h0, h1, -D / 2, D / 2, shade, taper)
     else:
         b.cylinder(-W / 2, W / 2, h0, h1, -D / 2, D / 2, shade)
-    k = taper * 0.9  # the opening, just inside the top rim
+    k = taper * 0.9  # the openings, just inside the top and the bottom rims
     b.cylinder(-W / 2 * k, W / 2 * k, h1 - 0.004, h1, -D / 2 * k, D / 2 * k, inside)
+    b.cylinder(-W / 2 * 0.93, W / 2 * 0.93, h0 - 0.003, h0 + 0.002, -D / 2 * 0.93, D / 2 * 0.93, inside)
     if lit:
         bw = min(W, D) * 0.22
         b.rounded(-bw / 2, bw / 2, h0 - bw * 0.5, h0 + bw, -bw / 2, bw / 2, inside, 1.0)
