@@ -4,7 +4,12 @@ Convention: rays start at the camera centre (origin of L) with directions
 ``d = R_clᵀ K⁻¹ (u, v, 1)`` per pixel centre, so a hit at ray parameter t has
 depth t along C's z. Each part is intersected with the slab test, restricted to
 the screen rectangle of its projected corners; a z-buffer keeps the nearest hit.
-The room (an axis-aligned box in room coordinates) is what every ray hits last.
+A curved part (parts.SHAPES) is the box ∩ its quadric: where the ray meets the box,
+the quadric is solved in the part frame scaled by the half sizes (so the solid is a
+unit cylinder, a sphere of radius r or a cone of radii ≤ 1) from the box entry point
+on, which keeps the quadratic well conditioned in float32 even for thin parts; the
+hit interval is the box's ∩ the quadric's. The room (an axis-aligned box in room
+coordinates) is what every ray hits last.
 """
 from __future__ import annotations
 
@@ -15,6 +20,7 @@ import numpy as np
 
 from ...geometry import box_corners
 from .camera import Camera
+from .parts import BOX, CONE, CYLINDER, CYLINDER_X, CYLINDER_Z, ROUNDED
 from .placement import Placed, Room
 
 #: Parts with a corner closer to the image plane than this (metres) are cast over the whole image.
@@ -69,6 +75,7 @@ class Raycast:
     depth: np.ndarray  # (H, W) float32, metres along C's z
     part: np.ndarray  # (H, W) int32, part index or −1 (room)
     face: np.ndarray  # (H, W) int8 room face (0..3 walls, 4 floor, 5 ceiling) where part == −1
+    curved: np.ndarray  # (H, W) bool: the visible part is entered through its curved surface, not a box face
     unoccluded: np.ndarray  # (num_objects,) int64: in-image pixels of each object rendered alone
 
 
@@ -116,10 +123,72 @@ def cast_room(d: np.ndarray, room: Room) -> tuple[np.ndarray, np.ndarray]:
     return np.minimum(t, tz), face
 
 
+def rounded_radius(param: float) -> float:
+    """Radius (in half-size units) of a ROUNDED part's ellipsoid: √3 (the box) … 1 (inscribed)."""
+    return math.sqrt(3.0) - param * (math.sqrt(3.0) - 1.0)
+
+
+def cone_radii(param: float) -> tuple[float, float]:
+    """A CONE's section radius ``α + β·y`` (half-size units, y = +1 the bottom, −1 the top): (α, β)."""
+    bottom = 1.0 / max(1.0, param)
+    top = param * bottom
+    return (bottom + top) / 2, (bottom - top) / 2
+
+
+def quadric_interval(shape: int, param: float, p: tuple, d: tuple, length: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Ray parameters ``(s_in, s_out)`` of ``p + s·d`` inside the shape's quadric, clipped to ``[0, length]``.
+
+    ``p`` and ``d`` are tuples of three (N,) float32 arrays in the part frame scaled by the half
+    sizes, ``p`` on the box surface (the box entry) and ``length`` the ray's length inside the
+    box; a miss has ``s_in > s_out``. The solid is ``f(s) = A s² + 2B s + C ≤ 0``; where
+    ``A < 0`` (a ray steeper than a cone's side) it is the outside of the roots, of which only
+    the part inside the box counts (a convex solid ∩ a segment is one interval).
+    """
+    f32 = np.float32
+    (px, py, pz), (dx, dy, dz) = p, d
+    if shape == CYLINDER:
+        A, B, C = dx * dx + dz * dz, px * dx + pz * dz, px * px + pz * pz - f32(1.0)
+    elif shape == CYLINDER_X:
+        A, B, C = dy * dy + dz * dz, py * dy + pz * dz, py * py + pz * pz - f32(1.0)
+    elif shape == CYLINDER_Z:
+        A, B, C = dx * dx + dy * dy, px * dx + py * dy, px * px + py * py - f32(1.0)
+    elif shape == ROUNDED:
+        r2 = f32(rounded_radius(param) ** 2)
+        A, B, C = dx * dx + dy * dy + dz * dz, px * dx + py * dy + pz * dz, px * px + py * py + pz * pz - r2
+    elif shape == CONE:
+        al, be = cone_radii(param)
+        rad = f32(al) + f32(be) * py
+        bdy = f32(be) * dy
+        A = dx * dx + dz * dz - bdy * bdy
+        B = px * dx + pz * dz - rad * bdy
+        C = px * px + pz * pz - rad * rad
+    else:
+        raise ValueError(f"no quadric for part shape {shape!r}")
+    zero = np.zeros_like(length)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = B * B - A * C
+        root = np.sqrt(np.maximum(disc, f32(0.0)))
+        # Roots without cancellation: q = −(B + sign(B)·√disc), s = q / A and C / q.
+        q = -(B + np.copysign(root, B))
+        s1, s2 = q / A, C / q
+    lo, hi = np.minimum(s1, s2), np.maximum(s1, s2)
+    convex, real, start_inside = A > 0, disc >= 0, C <= 0
+    # A > 0: inside between the roots. Otherwise inside outside them (everywhere if no real root):
+    # from the start to the first root when the box entry is inside, else from the second on.
+    s_in = np.where(convex, np.maximum(lo, zero), np.where(start_inside, zero, hi))
+    s_out = np.where(convex | (start_inside & real & (lo >= 0)), np.minimum(np.where(convex, hi, lo), length),
+                     length)
+    miss = (convex & ~real) | np.isnan(s_in)
+    s_in = np.where(miss, length + f32(1.0), s_in)
+    return s_in, s_out
+
+
 def cast(cam: Camera, room: Room, table: PartTable, num_objects: int, d: np.ndarray) -> Raycast:
     """Z-buffered ray cast of all parts in front of the room; counts each object's unoccluded pixels."""
     depth, face = cast_room(d, room)
     part = np.full(depth.shape, -1, dtype=np.int32)
+    curved = np.zeros(depth.shape, dtype=bool)
     rects = screen_rects(table, cam)
     cos, sin = np.cos(table.yaw), np.sin(table.yaw)
     # Per-object union rectangle, to accumulate the object's unoccluded coverage.
@@ -150,6 +219,22 @@ def cast(cam: Camera, room: Room, table: PartTable, num_objects: int, d: np.ndar
         hit = (tn <= tf) & (tn > 0)
         if not hit.any():
             continue
+        entered_curved = None
+        if table.shape[k] != BOX:
+            idx = np.flatnonzero(hit)
+            inv_h = [np.float32(1.0 / max(table.half[k, a], 1e-6)) for a in range(3)]
+            t0 = tn.ravel()[idx]
+            dl = tuple(dirs[a].ravel()[idx] * inv_h[a] for a in range(3))
+            pl = tuple((np.float32(o_loc[a]) + t0 * dirs[a].ravel()[idx]) * inv_h[a] for a in range(3))
+            s_in, s_out = quadric_interval(int(table.shape[k]), float(table.param[k]), pl, dl,
+                                           tf.ravel()[idx] - t0)
+            inside = s_in <= s_out
+            hit.ravel()[idx] = inside
+            tn.ravel()[idx] = t0 + s_in
+            entered_curved = np.zeros(hit.shape, dtype=bool)
+            entered_curved.ravel()[idx] = inside & (s_in > 0)
+            if not inside.any():
+                continue
         o = table.owner[k]
         ou0, ov0 = orect[o, 0], orect[o, 1]
         cover[o][v0 - ov0:v1 - ov0, u0 - ou0:u1 - ou0] |= hit
@@ -157,5 +242,6 @@ def cast(cam: Camera, room: Room, table: PartTable, num_objects: int, d: np.ndar
         closer = hit & (tn < zb)
         zb[closer] = tn[closer]
         part[v0:v1, u0:u1][closer] = k
+        curved[v0:v1, u0:u1][closer] = False if entered_curved is None else entered_curved[closer]
     unoccluded = np.array([int(cv.sum()) for cv in cover], dtype=np.int64)
-    return Raycast(depth, part, face, unoccluded)
+    return Raycast(depth, part, face, curved, unoccluded)

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .parts import CONE, CYLINDER, CYLINDER_X, CYLINDER_Z
 from .placement import Placed, Room
-from .render import PartTable, Raycast, RoomLook
+from .render import PartTable, Raycast, RoomLook, cone_radii
 from . import palettes as P
 from .textures import EMISSIVE, TEXTURES, plain
 
@@ -73,6 +74,8 @@ class SurfaceTable:
     normal: np.ndarray  # (3, 6S) float32
     material: np.ndarray  # (6S,) int32
     colour: np.ndarray  # (3, 6S) float32
+    shape: np.ndarray  # (S,) int8 part shape (the room: BOX)
+    cone: np.ndarray  # (2, S) float32 a CONE's section radius α + β·y (render.cone_radii), else (1, 0)
 
     @staticmethod
     def build(table: PartTable, room: Room, look: RoomLook) -> "SurfaceTable":
@@ -101,12 +104,47 @@ class SurfaceTable:
             inv_half=(1.0 / np.maximum(half, 1e-4)).T.astype(f32), size=(2 * half).T.astype(f32),
             phase=np.append(table.phase, look.phase).astype(f32), normal=normal.reshape(3, n * 6).astype(f32),
             material=material.astype(np.int32), colour=colour.T.astype(f32).copy(),
+            shape=np.append(table.shape, 0).astype(np.int8),
+            cone=np.array([cone_radii(float(p)) if sh == CONE else (1.0, 0.0)
+                           for sh, p in zip(np.append(table.shape, 0), np.append(table.param, 0))],
+                          dtype=f32).reshape(n, 2).T.copy(),
         )
 
 
 def _rows(table: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """``table[:, idx]`` for a (C, M) table, gathered row by row (much faster than 2D fancy indexing)."""
     return np.stack([np.take(row, idx) for row in table])
+
+
+def _curved_normals(normal: np.ndarray, axis: np.ndarray, q: np.ndarray, k: np.ndarray, curved: np.ndarray,
+                    st: SurfaceTable) -> None:
+    """Replace, in place, the box-face normal and texture axis of pixels on a curved surface.
+
+    The normal is the gradient of the part's quadric at the local hit point ``q`` (in
+    half-size units ``q' = q / h`` the gradient is ``g'``, and ``∇ = g' / h``): cylinders
+    ``(x', 0, z')`` (and the horizontal ones without their axis' term), the ellipsoid
+    ``(x', y', z')``, the cone ``(x', −β(α + β y'), z')``; rotated to L by the part's yaw.
+    The texture axis is the dominant axis of the local normal.
+    """
+    ci = np.flatnonzero(curved)
+    if not len(ci):
+        return
+    kc = k[ci]
+    ih = _rows(st.inv_half, kc)
+    qs = q[:, ci] * ih
+    sh = np.take(st.shape, kc)
+    al, be = np.take(st.cone[0], kc), np.take(st.cone[1], kc)
+    zero = np.float32(0.0)
+    gx = np.where(sh == CYLINDER_X, zero, qs[0])
+    gy = np.where(sh == CONE, -be * (al + be * qs[1]), np.where(sh == CYLINDER, zero, qs[1]))
+    gz = np.where(sh == CYLINDER_Z, zero, qs[2])
+    g = np.stack([gx, gy, gz]) * ih
+    g /= np.sqrt(np.einsum("ij,ij->j", g, g))[None] + np.float32(1e-12)
+    cy, sy = np.take(st.cos, kc), np.take(st.sin, kc)
+    normal[0, ci] = cy * g[0] + sy * g[2]
+    normal[1, ci] = g[1]
+    normal[2, ci] = -sy * g[0] + cy * g[2]
+    axis[ci] = np.argmax(np.abs(g), axis=0)
 
 
 def _texture(albedo: np.ndarray, materials: np.ndarray, q: np.ndarray, axis: np.ndarray, k: np.ndarray,
@@ -153,6 +191,7 @@ def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], 
     positive = (on_x & (q[0] > 0)) | (on_y & (q[1] > 0)) | (on_z & (q[2] > 0))
     code = 6 * k + 2 * axis + positive
     normal = _rows(st.normal, code)
+    _curved_normals(normal, axis, q, k, ray.curved.ravel(), st)
     materials = np.take(st.material, code)
     albedo = _rows(st.colour, code)
     _texture(albedo, materials, q, axis, k, st)
