@@ -36,6 +36,17 @@ class SynthConfig:
     # Probability of a small Gaussian blur (defocus / motion), and its sigma range (px at 640 wide).
     blur_prob: float = 0.3
     blur_sigma: tuple[float, float] = (0.4, 1.0)
+    # Auto-exposure: the mean linear luminance the exposure brings the image to (0.2 dark … 0.45 bright),
+    # with the gain clipped to exposure_gain so dim rooms stay somewhat dim.
+    exposure_key: tuple[float, float] = (0.2, 0.42)
+    exposure_gain: tuple[float, float] = (0.3, 3.0)
+    # Auto white balance: share of the lights' mean colour the camera corrects (1: a neutral image),
+    # and the spread of its per-channel error.
+    white_balance: tuple[float, float] = (0.55, 0.95)
+    white_balance_error: float = 0.03
+    # Probability of JPEG compression as the last step, and its quality range.
+    jpeg_prob: float = 0.7
+    jpeg_quality: tuple[int, int] = (55, 95)
     # Probability that a scene mixes furniture of any room type (else one room theme).
     mixed_room_prob: float = 0.2
 

@@ -12,7 +12,21 @@ import numpy as np
 PLAIN, WOOD, FABRIC, METAL, PLASTIC, PAPER, SCREEN, PHOTO, PAINT, BOOKS, CERAMIC, BOARD, CARDBOARD, KEYS = range(14)
 # Room surfaces and fixtures.
 WALL, FLOOR_TILES, FLOOR_PARQUET, FLOOR_CARPET, CEILING, WINDOW, GLOW = range(14, 21)
-NUM_MATERIALS = 21
+# Appended later (ids after the room's, so the ones above keep their numbers).
+LEATHER, BRUSHED_METAL, GLASS = range(21, 24)
+NUM_MATERIALS = 24
+
+#: Specular reflectance per material id: ``(strength, glossiness)`` of a normalised Blinn-Phong lobe
+#: (strength ≈ the reflectance at normal incidence: 0.02–0.1 for dielectrics, 0.4–0.6 for metals;
+#: glossiness the exponent: 10 a dull sheen, 300 a mirror-like glint). Absent: fully matte.
+REFLECTANCE: dict[int, tuple[float, float]] = {
+    PLAIN: (0.03, 20.0), WOOD: (0.05, 40.0), METAL: (0.5, 80.0), PLASTIC: (0.07, 60.0), SCREEN: (0.2, 250.0),
+    PHOTO: (0.04, 80.0), PAINT: (0.02, 15.0), BOOKS: (0.02, 20.0), CERAMIC: (0.12, 150.0), BOARD: (0.1, 100.0),
+    KEYS: (0.04, 40.0), WALL: (0.01, 6.0), FLOOR_TILES: (0.1, 90.0), FLOOR_PARQUET: (0.07, 50.0),
+    LEATHER: (0.1, 30.0), BRUSHED_METAL: (0.4, 25.0), GLASS: (0.25, 300.0),
+}
+#: Metals: the specular lobe takes the albedo's colour and the diffuse part is weak.
+METALLIC = frozenset({METAL, BRUSHED_METAL})
 
 #: Base colours (linear-ish RGB in [0, 1]) per palette name.
 PALETTES: dict[str, tuple[tuple[float, float, float], ...]] = {
@@ -38,6 +52,8 @@ PALETTES: dict[str, tuple[tuple[float, float, float], ...]] = {
              (0.95, 0.95, 0.95), (0.70, 0.70, 0.72), (0.86, 0.76, 0.70)),
     "floor_wood": ((0.62, 0.45, 0.28), (0.45, 0.30, 0.18), (0.75, 0.62, 0.45), (0.55, 0.50, 0.45)),
     "floor_tiles": ((0.85, 0.84, 0.80), (0.60, 0.60, 0.60), (0.75, 0.70, 0.62), (0.35, 0.35, 0.36)),
+    "leather": ((0.08, 0.06, 0.05), (0.30, 0.16, 0.08), (0.45, 0.28, 0.15), (0.12, 0.12, 0.13),
+                (0.55, 0.40, 0.28), (0.70, 0.62, 0.52), (0.35, 0.10, 0.08)),
     "carpet": ((0.45, 0.45, 0.48), (0.55, 0.45, 0.35), (0.30, 0.35, 0.45), (0.65, 0.60, 0.52), (0.40, 0.28, 0.25)),
 }
 

@@ -24,7 +24,8 @@ from .layout import Composer
 from .placement import Placed, Room
 from .render import PartTable, Raycast, cast
 from .room import sample_look, sample_room
-from .shade import Lights, shade, to_uint8
+from .lights import Lights, white_balance
+from .shade import auto_exposure, shade, to_uint8
 
 #: Blur sigmas in the config are for this image width; scaled to the output width.
 REFERENCE_WIDTH = 640
@@ -52,10 +53,10 @@ def build_scene(seed: int, config: SynthConfig | None = None) -> Scene:
     room = sample_room(rng, camera)
     objects = Composer(rng, camera, room, config).compose()
     look = sample_look(rng)
-    lights = Lights.sample(rng, room)
+    lights = Lights.sample(rng, room, objects)
     fixture = ceiling_light(rng)  # rendered, not annotated; last, so annotation indices are unchanged
     y = room.ceiling + fixture.extents[1] / 2
-    objects = [*objects, Placed(fixture, np.array([lights.lamp_pos[0], y, lights.lamp_pos[2]], dtype=np.float64),
+    objects = [*objects, Placed(fixture, np.array([lights.lamp_pos[0, 0], y, lights.lamp_pos[0, 2]], dtype=np.float64),
                                 room.yaw, annotate=False)]
     d = camera.ray_directions()
     table = PartTable.from_objects(objects)
@@ -64,8 +65,13 @@ def build_scene(seed: int, config: SynthConfig | None = None) -> Scene:
     blur = 0.0
     if rng.random() < config.blur_prob:
         blur = rng.uniform(*config.blur_sigma) * camera.width / REFERENCE_WIDTH
-    image = to_uint8(rgb, rng, exposure=float(rng.uniform(0.85, 1.2)), noise_std=float(rng.uniform(*config.noise_std)),
-                     blur_sigma=blur)
+    exposure = auto_exposure(rgb, float(rng.uniform(*config.exposure_key)), config.exposure_gain)
+    wb = white_balance(lights, rng, config.white_balance, config.white_balance_error)
+    noise = float(rng.uniform(*config.noise_std))
+    quality = int(rng.integers(config.jpeg_quality[0], config.jpeg_quality[1] + 1))
+    jpeg = rng.random() < config.jpeg_prob
+    image = to_uint8(rgb, rng, exposure=exposure, noise_std=noise, blur_sigma=blur, white_balance=wb,
+                     jpeg_quality=quality if jpeg else None)
     records, mask = annotate(camera, objects, table, ray, config)
     kept = kept_objects(objects, ray)
     record = ImageRecord(

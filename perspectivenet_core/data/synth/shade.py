@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .parts import CONE, CYLINDER, CYLINDER_X, CYLINDER_Z
+from .lights import Lights, WindowPatch
 from .placement import Placed, Room
 from .render import PartTable, Raycast, RoomLook, cone_radii
 from . import palettes as P
@@ -26,35 +27,14 @@ SHADOW_WIDTH, SHADOW_DARK = 0.25, 0.55
 #: Room face (RoomLook order: walls left, right, back, front, floor, ceiling) of each face code
 #: ``2·axis + (coordinate > 0)`` in room coordinates (y down: +y is the floor).
 ROOM_FACE_OF_CODE = (0, 1, 5, 4, 2, 3)
-#: The ceiling light hangs this far below the ceiling and at least this far from the walls (metres).
-LAMP_BELOW_CEILING, LAMP_WALL_MARGIN = 0.08, 0.4
-#: Display gamma 2 (a square root: much cheaper than a power or a lookup, and close to sRGB's 2.2).
+#: Diffuse share of a metal's albedo (the rest of its light is the tinted specular lobe).
+METAL_DIFFUSE = 0.35
+#: Soft edge of the sun patch: its penumbra grows by this share of the distance to the window.
+PATCH_SOFTNESS = 0.02
 
-
-@dataclass
-class Lights:
-    """Ambient level, a directional light and a point light near the ceiling."""
-
-    ambient: float
-    sun_dir: np.ndarray  # (3,) unit, towards the light, in L
-    sun: float
-    lamp_pos: np.ndarray  # (3,) in L
-    lamp: float
-    colour: np.ndarray  # (3,) light tint
-
-    @staticmethod
-    def sample(rng: np.random.Generator, room: Room) -> "Lights":
-        az = rng.uniform(-math.pi, math.pi)
-        el = rng.uniform(0.5, 1.2)
-        sun_dir = np.array([math.cos(el) * math.sin(az), -math.sin(el), math.cos(el) * math.cos(az)], dtype=np.float32)
-        rx, rz = room.to_room(rng.uniform(-1.5, 1.5), rng.uniform(1.0, 4.0))
-        m = LAMP_WALL_MARGIN
-        x, z = room.from_room(float(np.clip(rx, room.x0 + m, room.x1 - m)),
-                              float(np.clip(rz, room.z0 + m, room.z1 - m)))
-        lamp_pos = np.array([x, room.ceiling + LAMP_BELOW_CEILING, z], dtype=np.float32)
-        tint = np.array([1.0, rng.uniform(0.93, 1.0), rng.uniform(0.82, 1.0)], dtype=np.float32)
-        return Lights(float(rng.uniform(0.28, 0.42)), sun_dir, float(rng.uniform(0.45, 0.75)), lamp_pos,
-                      float(rng.uniform(0.2, 0.5)), tint)
+_SPEC = np.array([P.REFLECTANCE.get(m, (0.0, 1.0))[0] for m in range(P.NUM_MATERIALS)], dtype=np.float32)
+_GLOSS = np.array([P.REFLECTANCE.get(m, (0.0, 1.0))[1] for m in range(P.NUM_MATERIALS)], dtype=np.float32)
+_METALLIC = np.array([m in P.METALLIC for m in range(P.NUM_MATERIALS)])
 
 
 @dataclass
@@ -195,20 +175,97 @@ def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], 
     materials = np.take(st.material, code)
     albedo = _rows(st.colour, code)
     _texture(albedo, materials, q, axis, k, st)
-    # Lighting: hemispheric ambient, directional sun, ceiling point light with soft falloff.
-    light = np.float32(lights.ambient) * (np.float32(0.95) - np.float32(0.05) * normal[1])
-    light += np.float32(lights.sun) * np.maximum(lights.sun_dir @ normal, np.float32(0.0))
-    to_lamp = lights.lamp_pos[:, None] - p
-    dist2 = np.einsum("ij,ij->j", to_lamp, to_lamp)
-    cos_lamp = np.maximum(np.einsum("ij,ij->j", normal, to_lamp), np.float32(0.0))
-    light += (np.float32(2.0 * lights.lamp) * cos_lamp / np.sqrt(dist2 + np.float32(1e-6))
-              / (1.0 + dist2 / np.float32(9.0)))
-    light *= _contact_shadows(ray, p, objects, room)
-    rgb = albedo * (light[None] * lights.colour[:, None])
+    view = -d.reshape(3, H * W)
+    view /= np.sqrt(np.einsum("ij,ij->j", view, view))[None]
+    metal = np.flatnonzero(_METALLIC[materials])
+    spec_col = np.ones_like(albedo) if len(metal) else None
+    if len(metal):
+        for row, alb in zip(spec_col, albedo):
+            row[metal] = alb[metal]
+            alb[metal] *= np.float32(METAL_DIFFUSE)
+    diffuse, spec = _lighting(lights, normal, p, view, materials)
+    if lights.patch is not None:
+        diffuse += _sun_patch(lights, lights.patch, normal, p, k == len(st.cos) - 1)
+    occlusion = _contact_shadows(ray, p, objects, room)
+    rgb = albedo * diffuse
+    if spec is not None:
+        rgb += spec if spec_col is None else spec * spec_col
+    rgb *= occlusion[None]
     glow = np.flatnonzero(_EMISSIVE[materials])
     for row, alb in zip(rgb, albedo):
         row[glow] = alb[glow] * np.float32(0.85) + row[glow] * np.float32(0.15)
     return rgb.reshape(3, H, W)
+
+
+def _lighting(lights: Lights, normal: np.ndarray, p: np.ndarray, view: np.ndarray, materials: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Diffuse irradiance (3, N) and specular radiance (3, N) or None, in linear RGB.
+
+    Hemispheric ambient (a little darker facing down), the directional light, and each point
+    lamp (Lambert, intensity ``2·power·cos θ / (1 + d²/9)``); the specular lobe is a normalised
+    Blinn-Phong ``strength · (g + 8) / 8 · (n·h)^g · (n·l)`` on the pixels of glossy materials.
+    """
+    f32 = np.float32
+    sky = lights.ambient * (f32(0.95) - f32(0.05) * normal[1])
+    diffuse = sky[None] * lights.ambient_colour[:, None]
+    gi = np.flatnonzero(_SPEC[materials] > 0)
+    ks, gl = np.take(_SPEC, np.take(materials, gi)), np.take(_GLOSS, np.take(materials, gi))
+    norm = ks * (gl + f32(8.0)) / f32(8.0)
+    spec = np.zeros((3, len(gi)), np.float32)
+    ng, vg = normal[:, gi], view[:, gi]
+
+    def lobe(l_dir: np.ndarray, strength: np.ndarray) -> np.ndarray:
+        h = l_dir + vg
+        h /= np.sqrt(np.einsum("ij,ij->j", h, h))[None] + f32(1e-12)
+        nh = np.maximum(np.einsum("ij,ij->j", ng, h), f32(1e-6))
+        return norm * np.exp(gl * np.log(nh)) * strength
+
+    cos_sun = np.maximum(lights.sun_dir @ normal, f32(0.0))
+    diffuse += (f32(lights.sun) * cos_sun)[None] * lights.sun_colour[:, None]
+    if len(gi):
+        spec += lobe(lights.sun_dir[:, None], f32(lights.sun) * np.take(cos_sun, gi))[None] * lights.sun_colour[:, None]
+    for pos, power, colour in zip(lights.lamp_pos, lights.lamp_power, lights.lamp_colour):
+        to_lamp = pos[:, None] - p
+        dist2 = np.einsum("ij,ij->j", to_lamp, to_lamp) + f32(0.01)
+        inv = f32(1.0) / np.sqrt(dist2)
+        cos_lamp = np.maximum(np.einsum("ij,ij->j", normal, to_lamp) * inv, f32(0.0))
+        irr = f32(2.0 * power) * cos_lamp / (f32(1.0) + dist2 / f32(9.0))
+        diffuse += irr[None] * colour[:, None]
+        if len(gi):
+            spec += lobe(to_lamp[:, gi] * inv[gi][None], np.take(irr, gi))[None] * colour[:, None]
+    if not len(gi):
+        return diffuse, None
+    full = np.zeros_like(diffuse)
+    for row, vals in zip(full, spec):
+        row[gi] = vals
+    return diffuse, full
+
+
+def _sun_patch(lights: Lights, patch: WindowPatch, normal: np.ndarray, p: np.ndarray, on_room: np.ndarray
+               ) -> np.ndarray:
+    """(3, N) irradiance of the sun through the window on the room's surfaces (floor, walls, ceiling).
+
+    Each room point looks towards the sun: where that ray crosses the window's plane inside
+    the window (less a soft edge growing with the distance), the point is in the patch.
+    """
+    f32 = np.float32
+    out = np.zeros((3, p.shape[1]), np.float32)
+    idx = np.flatnonzero(on_room)
+    denom = float(lights.sun_dir @ patch.normal)
+    if not len(idx) or denom <= 1e-3:
+        return out
+    rel = patch.centre[:, None] - p[:, idx]
+    t = (patch.normal @ rel) / f32(denom)
+    hit = rel - t[None] * lights.sun_dir[:, None]  # window centre − crossing point
+    soft = f32(PATCH_SOFTNESS) * np.maximum(t, f32(0.0)) + f32(0.01)
+    inside = np.ones(len(idx), np.float32)
+    for axis, half in ((patch.right, patch.half[0]), (patch.up, patch.half[1])):
+        inside *= np.clip((f32(half) - np.abs(axis @ hit)) / soft, 0.0, 1.0)
+    cos = np.maximum(lights.sun_dir @ normal[:, idx], f32(0.0))
+    val = f32(patch.power) * inside * cos * (t > 0.05)
+    for row, c in zip(out, lights.sun_colour):
+        row[idx] = val * c
+    return out
 
 
 def _contact_shadows(ray: Raycast, p: np.ndarray, objects: list[Placed], room: Room) -> np.ndarray:
@@ -239,15 +296,35 @@ def _contact_shadows(ray: Raycast, p: np.ndarray, objects: list[Placed], room: R
     return out
 
 
+def auto_exposure(rgb: np.ndarray, key: float, gain: tuple[float, float]) -> float:
+    """Exposure that brings the mean linear luminance of ``rgb`` (3, H, W) to ``key``, clipped to ``gain``."""
+    from .lights import LUMA
+
+    mean = float(LUMA @ rgb[:, ::4, ::4].reshape(3, -1).mean(1))
+    return float(np.clip(key / max(mean, 1e-6), *gain))
+
+
 def to_uint8(rgb: np.ndarray, rng: np.random.Generator, *, exposure: float, noise_std: float,
-             blur_sigma: float) -> np.ndarray:
-    """Exposure, optional blur, display gamma, sensor noise and quantisation: (3, H, W) linear → (H, W, 3) uint8."""
+             blur_sigma: float, white_balance: np.ndarray | None = None, jpeg_quality: int | None = None
+             ) -> np.ndarray:
+    """Exposure and white balance, optional blur, display gamma, sensor noise, quantisation, optional JPEG.
+
+    (3, H, W) linear → (H, W, 3) uint8 RGB. ``white_balance`` (3,) multiplies the channels with the
+    exposure; ``jpeg_quality`` (0–100) compresses and decodes the image as the last step.
+    """
     import cv2
 
-    img = np.sqrt(np.clip(rgb * np.float32(exposure), 0.0, 1.0))
+    gain = np.full(3, exposure, np.float32) if white_balance is None else (exposure * white_balance).astype(np.float32)
+    img = np.sqrt(np.clip(rgb * gain[:, None, None], 0.0, 1.0))
     img = cv2.merge([img[0], img[1], img[2]]) * np.float32(255.0)
     if blur_sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur_sigma)
     if noise_std > 0:  # luminance noise, one draw per pixel shared by the channels
         img += (rng.standard_normal(img.shape[:2], dtype=np.float32) * np.float32(noise_std))[..., None]
-    return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    out = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    if jpeg_quality is not None:
+        ok, buf = cv2.imencode(".jpg", out[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
+        if not ok:
+            raise RuntimeError(f"JPEG encoding failed at quality {jpeg_quality!r}")
+        out = np.ascontiguousarray(cv2.imdecode(buf, cv2.IMREAD_COLOR)[..., ::-1])
+    return out

@@ -59,6 +59,14 @@ def metal(base, q, axis, size, phase):
     return base * (0.95 + 0.05 * np.sin(across * 900.0 + phase))[None]
 
 
+def leather(base, q, axis, size, phase):
+    """Leather: soft creases (a few centimetres) and a fine pebbled grain, darker in the folds."""
+    u, v = _face_uv(q, axis)
+    crease = np.sin(u * 37.0 + 3.0 * np.sin(v * 11.0 + phase)) * np.sin(v * 29.0 + 2.0 * np.sin(u * 13.0))
+    grain = _hash(np.floor(u * 400.0) * 1.7 + np.floor(v * 400.0) * 3.1 + phase)
+    return base * (0.93 + 0.05 * crease + 0.04 * grain)[None]
+
+
 def paper(base, q, axis, size, phase):
     """Lines of text on the large faces."""
     u, v = _face_uv(q, axis)
@@ -181,6 +189,7 @@ TEXTURES = {
     P.SCREEN: screen, P.PHOTO: photo, P.PAINT: paint, P.BOOKS: books, P.CERAMIC: plain, P.BOARD: board,
     P.CARDBOARD: cardboard, P.KEYS: keys, P.WALL: plain, P.FLOOR_TILES: floor_tiles,
     P.FLOOR_PARQUET: floor_parquet, P.FLOOR_CARPET: carpet, P.CEILING: plain, P.WINDOW: window, P.GLOW: glow,
+    P.LEATHER: leather, P.BRUSHED_METAL: metal, P.GLASS: plain,
 }
 #: Materials that emit light (screens that are on) keep part of their albedo unlit.
 EMISSIVE = {P.SCREEN, P.WINDOW, P.GLOW}
