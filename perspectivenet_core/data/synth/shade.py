@@ -1,18 +1,19 @@
-"""Shading: face normals, procedural albedo, ambient + directional + ceiling point light, contact shadows.
+"""Shading: normals, procedural albedo, diffuse + specular light (lights.py), occlusion, the camera's output.
 
 Convention: normals are unit vectors in L pointing out of the surface towards the
-camera side; light directions point from the surface to the light. Colours are
-linear in [0, 1] until :func:`to_uint8` applies the display gamma.
+camera side (a box face's, or a curved part's quadric gradient); light directions
+point from the surface to the light. Colours are linear in [0, 1] until
+:func:`to_uint8` applies white balance, exposure and the display gamma.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .parts import CONE, CYLINDER, CYLINDER_X, CYLINDER_Z
 from .lights import Lights, WindowPatch
+from .occlusion import occlusion_factor
 from .placement import Placed, Room
 from .render import PartTable, Raycast, RoomLook, cone_radii
 from . import palettes as P
@@ -22,8 +23,6 @@ from .textures import EMISSIVE, TEXTURES, plain
 _TEXTURED = np.array([TEXTURES[m] is not plain for m in range(P.NUM_MATERIALS)])
 _EMISSIVE = np.array([m in EMISSIVE for m in range(P.NUM_MATERIALS)])
 
-#: Width (metres) of the soft contact shadow around floor objects, and its darkest factor.
-SHADOW_WIDTH, SHADOW_DARK = 0.25, 0.55
 #: Room face (RoomLook order: walls left, right, back, front, floor, ceiling) of each face code
 #: ``2·axis + (coordinate > 0)`` in room coordinates (y down: +y is the floor).
 ROOM_FACE_OF_CODE = (0, 1, 5, 4, 2, 3)
@@ -186,7 +185,7 @@ def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], 
     diffuse, spec = _lighting(lights, normal, p, view, materials)
     if lights.patch is not None:
         diffuse += _sun_patch(lights, lights.patch, normal, p, k == len(st.cos) - 1)
-    occlusion = _contact_shadows(ray, p, objects, room)
+    occlusion = occlusion_factor(ray, p, objects, room)
     rgb = albedo * diffuse
     if spec is not None:
         rgb += spec if spec_col is None else spec * spec_col
@@ -265,34 +264,6 @@ def _sun_patch(lights: Lights, patch: WindowPatch, normal: np.ndarray, p: np.nda
     val = f32(patch.power) * inside * cos * (t > 0.05)
     for row, c in zip(out, lights.sun_colour):
         row[idx] = val * c
-    return out
-
-
-def _contact_shadows(ray: Raycast, p: np.ndarray, objects: list[Placed], room: Room) -> np.ndarray:
-    """(N,) factor ≤ 1 darkening the floor under and around objects standing on it."""
-    H, W = ray.depth.shape
-    out = np.ones(H * W, dtype=np.float32)
-    floor = (ray.part.ravel() < 0) & (ray.face.ravel() == 4)
-    idx = np.flatnonzero(floor)
-    if not len(idx):
-        return out
-    fpx, fpz = p[0, idx], p[2, idx]
-    for o in objects:
-        bottom = o.centre[1] + o.model.extents[1] / 2
-        if abs(bottom - room.floor) > 0.02:
-            continue
-        a, b = o.model.extents[0] / 2, o.model.extents[2] / 2
-        rel_x, rel_z = fpx - o.centre[0], fpz - o.centre[2]
-        near = (np.abs(rel_x) < a + b + SHADOW_WIDTH) & (np.abs(rel_z) < a + b + SHADOW_WIDTH)
-        if not near.any():
-            continue
-        sel = np.flatnonzero(near)
-        c, s = math.cos(o.yaw), math.sin(o.yaw)
-        lx = c * rel_x[sel] - s * rel_z[sel]
-        lz = s * rel_x[sel] + c * rel_z[sel]
-        dist = np.maximum(np.abs(lx) - a, np.abs(lz) - b)
-        f = SHADOW_DARK + (1 - SHADOW_DARK) * np.clip(dist / SHADOW_WIDTH, 0.0, 1.0)
-        out[idx[sel]] = np.minimum(out[idx[sel]], f)
     return out
 
 
