@@ -41,7 +41,7 @@ def room_edges(ray: Raycast, p: np.ndarray, room: Room) -> np.ndarray:
     """(N,) darkening near the room's concave edges and corners, on the room and on objects.
 
     Per axis of the room the distance to the nearer of its two planes; a room pixel lies on
-    one plane (its smallest distance, dropped) and is darkened by the other two, an object
+    one plane (its smallest distance, whose term is dropped) and is darkened by the other two, an object
     pixel by all three: ``Π (1 − EDGE_DARK · exp(−d / EDGE_WIDTH))``.
     """
     f32 = np.float32
@@ -49,12 +49,11 @@ def room_edges(ray: Raycast, p: np.ndarray, room: Room) -> np.ndarray:
     dist = np.stack([np.minimum(rx - f32(room.x0), f32(room.x1) - rx),
                      np.minimum(p[1] - f32(room.ceiling), f32(room.floor) - p[1]),
                      np.minimum(rz - f32(room.z0), f32(room.z1) - rz)])
-    dist = np.maximum(dist, f32(0.0))
-    dist.sort(axis=0)
+    term = f32(1.0) - f32(EDGE_DARK) * np.exp(-np.maximum(dist, f32(0.0)) / f32(EDGE_WIDTH))
+    prod = term[0] * term[1] * term[2]
+    # A room pixel lies on its nearest plane: drop that plane's term, the smallest (the term grows with d).
     on_room = ray.part.ravel() < 0
-    dist[0] = np.where(on_room, f32(np.inf), dist[0])
-    term = f32(1.0) - f32(EDGE_DARK) * np.exp(-dist / f32(EDGE_WIDTH))
-    return term[0] * term[1] * term[2]
+    return np.where(on_room, prod / np.minimum(np.minimum(term[0], term[1]), term[2]), prod)
 
 
 def contact_shadows(ray: Raycast, p: np.ndarray, objects: list[Placed], room: Room) -> np.ndarray:
@@ -100,8 +99,11 @@ def wall_shadows(ray: Raycast, p: np.ndarray, objects: list[Placed], room: Room)
     for o in objects:
         if not o.annotate:
             continue
-        corners = o.corners()
-        cx, cz = _room_coords(corners.T.astype(np.float32), room)
+        ex, ez = o.model.extents[0] / 2, o.model.extents[2] / 2
+        c, s = math.cos(o.yaw - room.yaw), math.sin(o.yaw - room.yaw)
+        reach_x, reach_z = abs(c) * ex + abs(s) * ez, abs(s) * ex + abs(c) * ez  # the hull's half extents in room axes
+        ox, oz = room.to_room(float(o.centre[0]), float(o.centre[2]))
+        cx, cz = np.array([ox - reach_x, ox + reach_x]), np.array([oz - reach_z, oz + reach_z])
         gap = min(cx.min() - room.x0, room.x1 - cx.max(), cz.min() - room.z0, room.z1 - cz.max())
         if gap > WALL_TOUCH:
             continue

@@ -22,7 +22,7 @@ NUM_MATERIALS = 24
 REFLECTANCE: dict[int, tuple[float, float]] = {
     PLAIN: (0.03, 20.0), WOOD: (0.05, 40.0), METAL: (0.5, 80.0), PLASTIC: (0.07, 60.0), SCREEN: (0.2, 250.0),
     PHOTO: (0.04, 80.0), PAINT: (0.02, 15.0), BOOKS: (0.02, 20.0), CERAMIC: (0.12, 150.0), BOARD: (0.1, 100.0),
-    KEYS: (0.04, 40.0), WALL: (0.01, 6.0), FLOOR_TILES: (0.1, 90.0), FLOOR_PARQUET: (0.07, 50.0),
+    KEYS: (0.04, 40.0), FLOOR_TILES: (0.1, 90.0), FLOOR_PARQUET: (0.07, 50.0),
     LEATHER: (0.1, 30.0), BRUSHED_METAL: (0.4, 25.0), GLASS: (0.25, 300.0),
 }
 #: Metals: the specular lobe takes the albedo's colour and the diffuse part is weak.

@@ -174,15 +174,13 @@ def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], 
     materials = np.take(st.material, code)
     albedo = _rows(st.colour, code)
     _texture(albedo, materials, q, axis, k, st)
-    view = -d.reshape(3, H * W)
-    view /= np.sqrt(np.einsum("ij,ij->j", view, view))[None]
     metal = np.flatnonzero(_METALLIC[materials])
     spec_col = np.ones_like(albedo) if len(metal) else None
     if len(metal):
         for row, alb in zip(spec_col, albedo):
             row[metal] = alb[metal]
             alb[metal] *= np.float32(METAL_DIFFUSE)
-    diffuse, spec = _lighting(lights, normal, p, view, materials)
+    diffuse, spec = _lighting(lights, normal, p, d.reshape(3, H * W), materials)
     if lights.patch is not None:
         diffuse += _sun_patch(lights, lights.patch, normal, p, k == len(st.cos) - 1)
     occlusion = occlusion_factor(ray, p, objects, room)
@@ -196,42 +194,62 @@ def shade(ray: Raycast, d: np.ndarray, table: PartTable, objects: list[Placed], 
     return rgb.reshape(3, H, W)
 
 
-def _lighting(lights: Lights, normal: np.ndarray, p: np.ndarray, view: np.ndarray, materials: np.ndarray
+def _lighting(lights: Lights, normal: np.ndarray, p: np.ndarray, rays: np.ndarray, materials: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray | None]:
     """Diffuse irradiance (3, N) and specular radiance (3, N) or None, in linear RGB.
 
     Hemispheric ambient (a little darker facing down), the directional light, and each point
     lamp (Lambert, intensity ``2·power·cos θ / (1 + d²/9)``); the specular lobe is a normalised
-    Blinn-Phong ``strength · (g + 8) / 8 · (n·h)^g · (n·l)`` on the pixels of glossy materials.
+    Blinn-Phong ``strength · (g + 8) / 8 · (n·h)^g · (n·l)`` on the pixels of glossy materials,
+    with ``(n·h)^g ≈ exp(g·(n·h − 1))`` (equal to first order at the peak, both ≈ 0 away from it).
+    Per lamp the distance and cosine come from dot products computed once (``p·p``, ``n·p``).
+    Highlights come from the directional light and the ceiling lamp (the first); the other
+    lamps, inside their shades, light diffusely only. ``rays`` (3, N) are the pixels' ray directions.
     """
     f32 = np.float32
     sky = lights.ambient * (f32(0.95) - f32(0.05) * normal[1])
-    diffuse = sky[None] * lights.ambient_colour[:, None]
+    irr = [sky]
+    cols = [lights.ambient_colour]
     gi = np.flatnonzero(_SPEC[materials] > 0)
-    ks, gl = np.take(_SPEC, np.take(materials, gi)), np.take(_GLOSS, np.take(materials, gi))
+    mg = np.take(materials, gi)
+    ks, gl = np.take(_SPEC, mg), np.take(_GLOSS, mg)
     norm = ks * (gl + f32(8.0)) / f32(8.0)
     spec = np.zeros((3, len(gi)), np.float32)
-    ng, vg = normal[:, gi], view[:, gi]
+    ng, vg = normal[:, gi], -rays[:, gi]
+    vg /= np.sqrt(np.einsum("ij,ij->j", vg, vg))[None]
 
     def lobe(l_dir: np.ndarray, strength: np.ndarray) -> np.ndarray:
         h = l_dir + vg
-        h /= np.sqrt(np.einsum("ij,ij->j", h, h))[None] + f32(1e-12)
-        nh = np.maximum(np.einsum("ij,ij->j", ng, h), f32(1e-6))
-        return norm * np.exp(gl * np.log(nh)) * strength
+        nh = np.einsum("ij,ij->j", ng, h) / np.sqrt(np.einsum("ij,ij->j", h, h) + f32(1e-12))
+        return norm * np.exp(gl * (nh - f32(1.0))) * strength
 
     cos_sun = np.maximum(lights.sun_dir @ normal, f32(0.0))
-    diffuse += (f32(lights.sun) * cos_sun)[None] * lights.sun_colour[:, None]
+    irr.append(f32(lights.sun) * cos_sun)
+    cols.append(lights.sun_colour)
     if len(gi):
         spec += lobe(lights.sun_dir[:, None], f32(lights.sun) * np.take(cos_sun, gi))[None] * lights.sun_colour[:, None]
-    for pos, power, colour in zip(lights.lamp_pos, lights.lamp_power, lights.lamp_colour):
-        to_lamp = pos[:, None] - p
-        dist2 = np.einsum("ij,ij->j", to_lamp, to_lamp) + f32(0.01)
+    pp = np.einsum("ij,ij->j", p, p)
+    n_p = np.einsum("ij,ij->j", normal, p)
+    for i, (pos, power, colour) in enumerate(zip(lights.lamp_pos, lights.lamp_power, lights.lamp_colour)):
+        pos_p = pos[0] * p[0] + pos[1] * p[1] + pos[2] * p[2]
+        dist2 = pp - f32(2.0) * pos_p + f32(pos @ pos + 0.01)
         inv = f32(1.0) / np.sqrt(dist2)
-        cos_lamp = np.maximum(np.einsum("ij,ij->j", normal, to_lamp) * inv, f32(0.0))
-        irr = f32(2.0 * power) * cos_lamp / (f32(1.0) + dist2 / f32(9.0))
-        diffuse += irr[None] * colour[:, None]
-        if len(gi):
-            spec += lobe(to_lamp[:, gi] * inv[gi][None], np.take(irr, gi))[None] * colour[:, None]
+        n_pos = pos[0] * normal[0] + pos[1] * normal[1] + pos[2] * normal[2]
+        cos_lamp = np.maximum((n_pos - n_p) * inv, f32(0.0))
+        lamp = f32(2.0 * power) * cos_lamp / (f32(1.0) + dist2 / f32(9.0))
+        irr.append(lamp)
+        cols.append(colour)
+        if len(gi) and i == 0:
+            to_lamp = (pos[:, None] - p[:, gi]) * np.take(inv, gi)[None]
+            spec += lobe(to_lamp, np.take(lamp, gi))[None] * colour[:, None]
+    # Σ irradiance ⊗ colour, channel by channel.
+    cols = np.asarray(cols, np.float32)
+    diffuse = np.empty((3, p.shape[1]), np.float32)
+    for ch in range(3):
+        acc = irr[0] * cols[0, ch]
+        for term, col in zip(irr[1:], cols[1:, ch]):
+            acc += term * col
+        diffuse[ch] = acc
     if not len(gi):
         return diffuse, None
     full = np.zeros_like(diffuse)
