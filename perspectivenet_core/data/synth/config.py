@@ -34,18 +34,18 @@ class SynthConfig:
     # Sensor noise (std of additive Gaussian noise, in 8-bit levels).
     noise_std: tuple[float, float] = (1.0, 4.0)
     # Probability of a small Gaussian blur (defocus / motion), and its sigma range (px at 640 wide).
-    blur_prob: float = 0.3
+    blur_prob: float = 0.6
     blur_sigma: tuple[float, float] = (0.4, 1.0)
-    # Auto-exposure: the mean linear luminance the exposure brings the image to (0.2 dark … 0.45 bright),
+    # Auto-exposure: the mean linear luminance the exposure brings the image to (0.3 dim … 0.5 bright),
     # with the gain clipped to exposure_gain so dim rooms stay somewhat dim.
-    exposure_key: tuple[float, float] = (0.2, 0.42)
+    exposure_key: tuple[float, float] = (0.3, 0.5)
     exposure_gain: tuple[float, float] = (0.3, 3.0)
     # Auto white balance: share of the lights' mean colour the camera corrects (1: a neutral image),
     # and the spread of its per-channel error.
     white_balance: tuple[float, float] = (0.55, 0.95)
     white_balance_error: float = 0.03
     # Probability of JPEG compression as the last step, and its quality range.
-    jpeg_prob: float = 0.7
+    jpeg_prob: float = 0.9
     jpeg_quality: tuple[int, int] = (55, 95)
     # Probability that a scene mixes furniture of any room type (else one room theme).
     mixed_room_prob: float = 0.2
