@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from .furniture import LEG_KINDS, four_legs, leg
-from .palettes import FABRIC, METAL, PLASTIC, WOOD
+from .palettes import FABRIC, LEATHER, METAL, PLASTIC, WOOD
 from .parts import PartBuilder
 
 #: Chair types drawn per chair, with their probabilities.
@@ -41,7 +41,7 @@ def _office(b: PartBuilder, W: float, H: float, D: float, hs: float) -> None:
     r = b.rng
     frame = b.slot("frame", METAL, "dark")
     wheel = b.slot("wheel", PLASTIC, "dark")
-    cover = b.slot("cover", FABRIC, "fabric") if r.random() < 0.7 else b.slot("cover", PLASTIC, "leather")
+    cover = b.slot("cover", FABRIC, "fabric") if r.random() < 0.7 else b.slot("cover", LEATHER, "leather")
     _star_base(b, W, D, frame, wheel)
     b.cylinder(-0.025, 0.025, 0.1, hs - 0.07, -0.025, 0.025, frame)  # gas cylinder
     b.box(-0.09, 0.09, hs - 0.09, hs - 0.06, -0.1, 0.1, frame)  # seat mechanism
@@ -181,7 +181,7 @@ def sofa(b: PartBuilder, W: float, H: float, D: float) -> None:
     """Sofa: base, seat and back cushions, arms (square, rolled or slim) on short feet (``sofa_chair``: one seat)."""
     r = b.rng
     leather = r.random() < 0.3
-    cover = b.slot("cover", PLASTIC, "leather") if leather else b.slot("cover", FABRIC, "fabric")
+    cover = b.slot("cover", LEATHER, "leather") if leather else b.slot("cover", FABRIC, "fabric")
     cushion = b.slot("cushion", FABRIC, "fabric") if not leather and r.random() < 0.25 else cover
     feet = b.slot("feet", WOOD, "wood") if r.random() < 0.7 else b.slot("feet", METAL, "metal")
     hs = min(0.46, H * 0.52)
