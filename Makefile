@@ -82,8 +82,9 @@ results: $(STAMP)
 
 # How real SynthRooms objects look (docs/results.md "Realism of the renders"): 60 test scenes and the five
 # real photos through the ImageNet Lite0 and Lite2 classifiers; docs/results/realism.json and realism.md.
+# REALISM_ARGS="--before OLD.json --before-label NAME" puts an earlier run's SynthRooms counts beside the new ones.
 realism: $(STAMP)
-	$(VENV)/bin/python tools/realism.py --out docs/results
+	$(VENV)/bin/python tools/realism.py --out docs/results $(REALISM_ARGS)
 
 # Every benchmark in bench/ with small N; all figures in bench_results.json.
 bench: $(TEST_STAMP)

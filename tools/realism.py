@@ -71,24 +71,45 @@ def _cell(counts) -> str:
     return f"{hit}/{n} ({100 * hit / n:.0f} %)"
 
 
+def before_counts(path: Path, label: str) -> dict:
+    """The SynthRooms counts of an earlier ``realism.json`` (e.g. of the renderer before a change), per classifier."""
+    try:
+        old = json.loads(Path(path).read_text())
+        classifiers = {name: {"synthrooms": {k: c["synthrooms"][k] for k in ("recognised", "objects", "per_class")}}
+                       for name, c in old["classifiers"].items() if "synthrooms" in c}
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{path}: not a realism.json with SynthRooms counts ({error})") from error
+    return {"label": label, "synthrooms": old.get("synthrooms"), "classifiers": classifiers}
+
+
 def markdown(report: dict) -> str:
-    """The table: one row per class and an overall row, a column per object set and classifier."""
-    columns = [(key, name) for key in ("synthrooms", "photos") for name in report["classifiers"]
-               if key in report["classifiers"][name]]
-    label = {"synthrooms": "SynthRooms", "photos": "real photos"}
+    """The table: one row per class and an overall row, a column per object set and classifier.
+
+    With ``report["before"]`` (:func:`before_counts`), each SynthRooms column is preceded by the
+    same classifier's column of the earlier renders.
+    """
+    before = report.get("before")
+    sets = {"synthrooms": report["classifiers"], "photos": report["classifiers"]}
+    columns = []  # (label prefix, key, classifier, counts source)
+    for key in ("synthrooms", "photos"):
+        for name in report["classifiers"]:
+            if key not in report["classifiers"][name]:
+                continue
+            if key == "synthrooms" and before and name in before["classifiers"]:
+                columns.append((f"SynthRooms {before['label']}", key, name, before["classifiers"]))
+            columns.append(("SynthRooms" if key == "synthrooms" else "real photos", key, name, sets[key]))
     short = {name: name.replace("efficientnet_lite", "Lite") + f" {report['classifiers'][name]['size']}²"
              for name in report["classifiers"]}
     classes = []
-    for key, name in columns:
-        classes += [c for c in report["classifiers"][name][key]["per_class"] if c not in classes]
-    lines = ["| class | " + " | ".join(f"{label[k]}, {short[n]}" for k, n in columns) + " |",
+    for _, key, name, src in columns:
+        classes += [c for c in src[name][key]["per_class"] if c not in classes]
+    lines = ["| class | " + " | ".join(f"{lab}, {short[n]}" for lab, _, n, _ in columns) + " |",
              "|---|" + "---|" * len(columns)]
     for c in classes:
-        cells = [_cell(report["classifiers"][n][k]["per_class"].get(c)) for k, n in columns]
+        cells = [_cell(src[n][k]["per_class"].get(c)) for _, k, n, src in columns]
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
     lines.append("| **all** | " + " | ".join(
-        "**" + _cell([report["classifiers"][n][k]["recognised"], report["classifiers"][n][k]["objects"]]) + "**"
-        for k, n in columns) + " |")
+        "**" + _cell([src[n][k]["recognised"], src[n][k]["objects"]]) + "**" for _, k, n, src in columns) + " |")
     s0, s1 = report["synthrooms"]["seeds"]
     head = (f"Objects recognised (an ImageNet class of their kind in the top {report['measure']['top_k']}): "
             f"SynthRooms seeds {s0}..{s1} at {'x'.join(map(str, report['synthrooms']['size']))} (visibility ≥ "
@@ -109,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-photos", action="store_true", help="measure SynthRooms only")
     p.add_argument("--workers", type=int, default=1, help="processes generating the scenes")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="folder of realism.json and realism.md")
+    p.add_argument("--before", type=Path, help="an earlier realism.json (same seeds): its SynthRooms counts beside")
+    p.add_argument("--before-label", default="before", help="the earlier renders' name in the table")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     try:
@@ -119,6 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--scenes must be >= 1; got {args.scenes}")
     report = measure(scenes=args.scenes, seed=args.seed, size=(w, h), classifiers=tuple(args.classifiers),
                      photos=None if args.no_photos else args.photos, workers=args.workers)
+    if args.before is not None:
+        report["before"] = before_counts(args.before, args.before_label)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "realism.json").write_text(json.dumps(report, indent=1) + "\n")
     table = markdown(report)

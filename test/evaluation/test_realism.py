@@ -98,3 +98,15 @@ def test_the_tool_end_to_end_on_tiny_scenes_counts_the_objects(tmp_path):
         photos = lite0["photos"]
         assert photos["objects"] == 45 and photos["per_class"]["chair"][1] == 31
         assert photos["recognised"] >= 20  # real furniture looks like furniture to an ImageNet network
+    # --before: an earlier run's SynthRooms counts (the renders before a change) go beside the new ones.
+    again = tmp_path / "again"
+    assert realism_tool.main(argv + ["--no-photos", "--out", str(again), "--before", str(tmp_path / "realism.json"),
+                                     "--before-label", "old"]) == 0
+    report2 = json.loads((again / "realism.json").read_text())
+    assert report2["before"]["classifiers"]["efficientnet_lite0"]["synthrooms"]["per_class"] == synth["per_class"]
+    header, _, *rows = (again / "realism.md").read_text().split("\n\n")[1].splitlines()
+    assert header.startswith("| class | SynthRooms old, Lite0 224² | SynthRooms, Lite0 224² |")
+    total = f"**{synth['recognised']}/{synth['objects']} "
+    assert rows[-1].count(total) == 2  # the same scenes, so the same counts twice
+    with pytest.raises(ValueError, match="not a realism.json"):
+        realism_tool.before_counts(tmp_path / "realism.md", "x")
