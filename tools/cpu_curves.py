@@ -14,7 +14,7 @@ Writes ``OUT/STEM.png`` (validation mAP@0.15 of the 10 main classes with the gro
 gravity, AP2D@0.5 and the symmetry-aware perspective-point error against CPU minutes, one line
 per run), ``OUT/STEM.json`` (every point, and each final model's real-photo count: reference boxes
 of the sample photos found by a same-class detection at 2D IoU >= 0.5, score >= 0.5, the learned
-camera, as ``make demo-real`` counts them) and ``OUT/STEM.md`` (the final points as a table).
+camera (a fixed 15° pitch for a model without one), as ``make demo-real`` counts them) and ``OUT/STEM.md`` (the final points as a table).
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ TOOLS = Path(__file__).resolve().parent
 if str(TOOLS) not in sys.path:
     sys.path.insert(0, str(TOOLS))
 
-from demo import REAL_DIR, reference_matches  # noqa: E402  tools/demo.py
+from demo import REAL_DIR, TYPICAL_PITCH_DEG, has_camera_head, reference_matches  # noqa: E402  tools/demo.py
 
 #: (log key, panel title, higher is better) of the plotted figures.
 FIGURES = (("val_mAP3d_main", "val mAP@0.15 (10 main classes, GT gravity)", True),
@@ -64,12 +64,17 @@ def read_points(run: Path) -> dict:
 
 
 def real_count(model: str, folder: Path) -> dict:
-    """``make demo-real``'s count for ``model``: reference boxes found (learned camera, score >= 0.5)."""
+    """``make demo-real``'s count for ``model``: reference boxes found (score >= 0.5).
+
+    Gravity as ``make demo-real`` takes it: the learned camera, or for a model without a camera head
+    a fixed pitch of ``TYPICAL_PITCH_DEG`` (the result says which, ``pitch_deg``).
+    """
     from perspectivenet_core.predictor import Predictor
 
     predictor = Predictor.from_checkpoint(model)
     predictor.score_threshold = 0.5
-    return reference_matches(folder, predictor)
+    pitch_deg = None if has_camera_head(predictor) else TYPICAL_PITCH_DEG
+    return {**reference_matches(folder, predictor, pitch_deg), "pitch_deg": pitch_deg}
 
 
 def plot(runs: list[dict], path: Path) -> None:
