@@ -156,6 +156,11 @@ def _handle(b: PartBuilder, cx: float, ch: float, z: float, w: float, slot: str,
 GLAZED_MIN_HEIGHT = 0.75
 #: Share of those upper bodies that are open shelves of books and binders instead.
 BOOK_HUTCH = 0.35
+#: Share of cabinets with an open or glazed upper body: tall ones (china cabinets, office cabinets with
+#: an open hutch) and low ones at least LOW_OPEN_MIN_WIDTH wide (sideboards and office credenzas with an
+#: open compartment of books and binders over their doors).
+UPPER_BODY_TALL, UPPER_BODY_LOW = 0.65, 0.4
+LOW_OPEN_MIN_WIDTH = 0.6
 #: At most this many plates and cups stand on a china cabinet's shelf (part count: rendering cost).
 DISHES_PER_SHELF = 4
 #: Handle designs of storage furniture, drawn per object, and how far the deepest stands off its front.
@@ -179,16 +184,17 @@ def _drawers(b: PartBuilder, x0: float, x1: float, h0: float, h1: float, z: floa
             _handle(b, cx, ch, z - 0.02, w, handle, kind)
 
 
-def _glazed_hutch(b: PartBuilder, cx: float, h0: float, h1: float, zf: float, zb: float, body: str) -> None:
+def _glazed_hutch(b: PartBuilder, cx: float, h0: float, h1: float, zf: float, zb: float, body: str,
+                  books_only: bool = False) -> None:
     """The open upper body of a cabinet between h0 and h1: a china cabinet or an open hutch of binders.
 
     Sides, back, shelves with plates and cups behind glazed doors (their frames; the glass is not
-    drawn), or open shelves of books and binders.
+    drawn), or open shelves of books and binders (always when ``books_only``).
     """
     r = b.rng
     t = 0.02
     inside = b.slot("inside", WOOD, "wood") if r.random() < 0.5 else body
-    if r.random() < BOOK_HUTCH:
+    if books_only or r.random() < BOOK_HUTCH:
         books = b.slot("books", BOOKS, "plastic")
         for s in (-1, 1):
             b.box(s * cx, s * (cx - t), h0, h1, zf, zb - 0.005, body)
@@ -265,11 +271,13 @@ def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
         b.box(-cx + 0.02, cx - 0.02, 0.0, base, zf + 0.03, D / 2 - 0.01, body)  # recessed plinth
     b.box(-W / 2, W / 2, H - top_t, H, zf - 0.02 - over, D / 2, body)
     h1 = H - top_t - 0.005
-    glazed = b.category == "cabinet" and H > GLAZED_MIN_HEIGHT and r.random() < 0.55
+    tall = H > GLAZED_MIN_HEIGHT
+    glazed = (b.category == "cabinet" and (tall or W >= LOW_OPEN_MIN_WIDTH)
+              and r.random() < (UPPER_BODY_TALL if tall else UPPER_BODY_LOW))
     hg = base + (h1 - base) * r.uniform(0.4, 0.55) if glazed else H - top_t
     b.box(-cx, cx, base, hg, zf, D / 2 - 0.005, body)
-    if glazed:  # a china cabinet: glazed doors over shelves of dishes, solid doors below
-        _glazed_hutch(b, cx, hg, H - top_t, zf, D / 2, body)
+    if glazed:  # a china cabinet / open hutch (tall) or an open compartment (low) over solid doors
+        _glazed_hutch(b, cx, hg, H - top_t, zf, D / 2, body, books_only=not tall)
         h1 = hg - 0.005
     if b.category == "cabinet":
         nd = 1 if W < 0.55 else (2 if W < 1.3 or glazed or r.random() < 0.5 else 4)

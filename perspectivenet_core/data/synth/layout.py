@@ -59,6 +59,18 @@ ON_FURNITURE: dict[str, tuple[str, ...]] = {
     "sofa": ("pillow", "pillow"),
     "sofa_chair": ("pillow",),
 }
+#: Chance that each of ON_FURNITURE's objects is put on its carrier (default 0.5): fewer cushions on
+#: sofas and armchairs (most real ones show their own seat and back), a lamp on most night stands.
+ON_FURNITURE_PROB: dict[tuple[str, str], float] = {("sofa", "pillow"): 0.25, ("sofa_chair", "pillow"): 0.2,
+                                                   ("night_stand", "lamp"): 0.75}
+#: Chairs at tables and desks: the gap to the table's edge (m) and the spread of their turn (rad, normal) —
+#: pulled out and askew as people leave them, not all lined up against the edge.
+CHAIR_PULLED_OUT = ((0.05, 0.4), 0.25)
+#: Screens (monitors, laptops) whose front is turned towards the camera side of the room this often:
+#: a free-standing desk turned so that its front (its chair, its screen) faces the camera, a screen on
+#: other furniture turned round. In real photos screens are mostly seen from the front.
+SCREENS = ("monitor", "computer")
+SCREEN_FACES_CAMERA = 0.75
 #: Furniture put down to carry a table lamp or a counter basin drawn as a primary object.
 CARRIERS: dict[str, tuple[str, ...]] = {"lamp": ("night_stand", "endtable", "dresser"), "sink": ("cabinet",)}
 #: place_primary's answer for a small object that needs something to stand on.
@@ -68,6 +80,14 @@ MAX_PER_SCENE: dict[str, int] = {"toilet": 2, "sink": 2, "bed": 2, "sofa": 2, "w
                                  "bookshelf": 3, "coffee_table": 2}
 #: Tries per object before giving up on it.
 TRIES = 25
+
+
+def faces_camera(x: float, z: float, yaw: float) -> bool:
+    """Whether an object at L's (x, z) turned by ``yaw`` has its front (−z in its frame) towards the camera.
+
+    Its front direction in L is ``R_y(yaw) (0, 0, −1) = (−sin yaw, −cos yaw)``; the camera is at the origin.
+    """
+    return math.sin(yaw) * x + math.cos(yaw) * z > 0.0
 
 
 class Composer:
@@ -153,7 +173,7 @@ class Composer:
             self.place_relative("coffee_table", idx, side=-1, face=0.0, prob=0.5)
             self.place_relative("endtable", idx, side=3 * (1 if r.random() < 0.5 else -1), face=0.0, prob=0.35)
         for child in ON_FURNITURE.get(cat, ()):
-            if r.random() < 0.5 and not self.full:
+            if r.random() < ON_FURNITURE_PROB.get((cat, child), 0.5) and not self.full:
                 self.place_on(child, idx, u=r.random(), w=r.random(), rel_yaw=r.normal(0, 0.15))
         return idx
 
@@ -184,7 +204,10 @@ class Composer:
                     yaw = room.yaw + r.integers(4) * math.pi / 2 + r.normal(0, 0.08)
                 else:
                     yaw = r.uniform(-math.pi, math.pi)
-                p = lay.on_floor(model, dist * math.sin(a), dist * math.cos(a), float(yaw))
+                x, z = dist * math.sin(a), dist * math.cos(a)
+                if cat == "desk" and not faces_camera(x, z, yaw) and r.random() < SCREEN_FACES_CAMERA:
+                    yaw += math.pi  # its screens and its chair side towards the camera
+                p = lay.on_floor(model, x, z, float(yaw))
             idx = lay.try_add(p)
             if idx >= 0:
                 return idx
@@ -218,8 +241,9 @@ class Composer:
         model = build_object(cat, r)
         W, _, D = a.model.extents
         w, _, d = model.extents
+        gaps, turn = CHAIR_PULLED_OUT if cat == "chair" else ((0.02, 0.25), 0.1)
         for _ in range(TRIES // 3):
-            gap = r.uniform(0.02, 0.25)
+            gap = r.uniform(*gaps)
             if side == -1:
                 q, yaw = (r.uniform(-W / 3, W / 3), 0.0, -(D / 2 + d / 2 + gap)), math.pi
             elif side == 1:
@@ -233,7 +257,7 @@ class Composer:
             if cat == "cpu":
                 q, yaw = (r.choice([-1, 1]) * (W / 2 + w / 2 + gap), 0.0, r.uniform(-D / 4, D / 4)), 0.0
             x, _, z = a.to_level(np.asarray(q, dtype=np.float64))
-            p = lay.on_floor(model, float(x), float(z), float(a.yaw + yaw + face + r.normal(0, 0.1)))
+            p = lay.on_floor(model, float(x), float(z), float(a.yaw + yaw + face + r.normal(0, turn)))
             idx = lay.try_add(p)
             if idx >= 0:
                 return idx
@@ -247,6 +271,11 @@ class Composer:
         model = build_object(cat, r)
         if cat in ("lamp", "sink") and model.extents[1] > 1.0:
             return -1
+        sup = lay.objects[parent]
+        if cat in SCREENS and sup.category != "desk":  # a desk's screens face its chair (the desk is turned)
+            cx, cz = sup.to_level(np.zeros(3))[[0, 2]]
+            if not faces_camera(float(cx), float(cz), sup.yaw + rel_yaw) and r.random() < SCREEN_FACES_CAMERA:
+                rel_yaw += math.pi
         for k in range(TRIES // 3):
             p = lay.on_top(model, parent, u if k == 0 else r.random(), w if k == 0 else r.random(), rel_yaw)
             if p is None:
