@@ -71,6 +71,11 @@ CHAIR_PULLED_OUT = ((0.05, 0.4), 0.25)
 #: other furniture turned round. In real photos screens are mostly seen from the front.
 SCREENS = ("monitor", "computer")
 SCREEN_FACES_CAMERA = 0.75
+#: Free-standing (not wall-backed) objects turned round, with these chances, when their front would face
+#: away from the camera: desks (see SCREEN_FACES_CAMERA), storage, whose back in a real room is against a
+#: wall or out of view, and armchairs, which face into the room.
+FACES_ROOM: dict[str, float] = {"desk": SCREEN_FACES_CAMERA, "sofa_chair": 0.6} | {
+    c: 0.75 for c in ("dresser", "bookshelf", "shelf", "cabinet", "night_stand", "drawer")}
 #: Furniture put down to carry a table lamp or a counter basin drawn as a primary object.
 CARRIERS: dict[str, tuple[str, ...]] = {"lamp": ("night_stand", "endtable", "dresser"), "sink": ("cabinet",)}
 #: place_primary's answer for a small object that needs something to stand on.
@@ -205,8 +210,8 @@ class Composer:
                 else:
                     yaw = r.uniform(-math.pi, math.pi)
                 x, z = dist * math.sin(a), dist * math.cos(a)
-                if cat == "desk" and not faces_camera(x, z, yaw) and r.random() < SCREEN_FACES_CAMERA:
-                    yaw += math.pi  # its screens and its chair side towards the camera
+                if cat in FACES_ROOM and not faces_camera(x, z, yaw) and r.random() < FACES_ROOM[cat]:
+                    yaw += math.pi  # a desk's screens and chair side, a cabinet's doors, an armchair's seat
                 p = lay.on_floor(model, x, z, float(yaw))
             idx = lay.try_add(p)
             if idx >= 0:
