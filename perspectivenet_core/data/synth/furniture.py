@@ -163,6 +163,10 @@ UPPER_BODY_TALL, UPPER_BODY_LOW = 0.65, 0.4
 LOW_OPEN_MIN_WIDTH = 0.6
 #: At most this many plates and cups stand on a china cabinet's shelf (part count: rendering cost).
 DISHES_PER_SHELF = 4
+#: Share of night stands with one or two drawers that stand over an open shelf.
+NIGHT_STAND_SHELF = 0.75
+#: Brightness of the carcass seen through the seams between doors and drawers (a shadowed slit).
+SEAM_SHADE = 0.3
 #: Handle designs of storage furniture, drawn per object, and how far the deepest stands off its front.
 HANDLES = ("bar", "knob", "pull")
 HANDLE_DEPTH = 0.03
@@ -275,7 +279,24 @@ def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
     glazed = (b.category == "cabinet" and (tall or W >= LOW_OPEN_MIN_WIDTH)
               and r.random() < (UPPER_BODY_TALL if tall else UPPER_BODY_LOW))
     hg = base + (h1 - base) * r.uniform(0.4, 0.55) if glazed else H - top_t
-    b.box(-cx, cx, base, hg, zf, D / 2 - 0.005, body)
+    rows = {"night_stand": int(r.integers(1, 4)), "drawer": int(r.integers(3, 6))}.get(b.category, 3)
+    # Night stands: drawers over an open shelf (an open box: sides, a bottom, a back; books on it at times).
+    niche = b.category == "night_stand" and rows < 3 and r.random() < NIGHT_STAND_SHELF
+    hs = base + (h1 - base) * (0.45 if rows == 1 else 0.35) if niche else base
+    if niche:
+        t = 0.02
+        for s in (-1, 1):
+            b.box(s * cx, s * (cx - t), base, hs, zf, D / 2 - 0.005, body)
+        b.box(-cx + t, cx - t, base, base + t, zf + 0.01, D / 2 - 0.005, body)  # its bottom
+        b.box(-cx + t, cx - t, base + t, hs, D / 2 - 0.005 - t, D / 2 - 0.005, body)  # its back
+        if r.random() < 0.5:
+            books = b.slot("books", BOOKS, "plastic")
+            fill = r.uniform(0.3, 0.8) * (2 * cx - 2 * t)
+            x0 = -cx + t + r.uniform(0.0, 2 * cx - 2 * t - fill)
+            b.box(x0, x0 + fill, base + t, base + t + min(hs - base - t - 0.03, r.uniform(0.04, 0.12)),
+                  zf + 0.04, D / 2 - 0.03, books)  # a stack of books lying flat
+    b.box(-cx, cx, hs, hg, zf, D / 2 - 0.005, body)
+    b.box(-cx, cx, hs, hg, zf - 0.0015, zf, b.shadow_slot("seams", body, SEAM_SHADE))  # dark in the seams
     if glazed:  # a china cabinet / open hutch (tall) or an open compartment (low) over solid doors
         _glazed_hutch(b, cx, hg, H - top_t, zf, D / 2, body, books_only=not tall)
         h1 = hg - 0.005
@@ -315,14 +336,7 @@ def storage(b: PartBuilder, W: float, H: float, D: float) -> None:
             for i in range(cols):
                 _drawers(b, -cx + i * cw, -cx + (i + 1) * cw, h1 - step, h1, zf, 1, front, handle, kind)
     else:
-        rows = {"night_stand": int(r.integers(1, 4)), "drawer": int(r.integers(3, 6))}.get(b.category, 3)
-        if b.category == "night_stand" and rows < 3 and r.random() < 0.6:  # drawers over an open shelf
-            hs = base + (h1 - base) * (0.45 if rows == 1 else 0.35)
-            b.box(-cx + 0.02, cx - 0.02, hs - 0.02, hs, zf + 0.01, D / 2 - 0.02, body)  # shelf board
-            b.box(-cx + 0.02, cx - 0.02, base, hs - 0.02, zf + 0.18, D / 2 - 0.005, body)  # recessed back
-            _drawers(b, -cx, cx, hs, h1, zf, rows, front, handle, kind)
-        else:
-            _drawers(b, -cx, cx, base, h1, zf, rows, front, handle, kind)
+        _drawers(b, -cx, cx, hs, h1, zf, rows, front, handle, kind)
     b.support(-W / 2, W / 2, -D / 2, D / 2, H)
 
 

@@ -74,8 +74,8 @@ SCREEN_FACES_CAMERA = 0.75
 #: Free-standing (not wall-backed) objects turned round, with these chances, when their front would face
 #: away from the camera: desks (see SCREEN_FACES_CAMERA), storage, whose back in a real room is against a
 #: wall or out of view, and armchairs, which face into the room.
-FACES_ROOM: dict[str, float] = {"desk": SCREEN_FACES_CAMERA, "sofa_chair": 0.6} | {
-    c: 0.75 for c in ("dresser", "bookshelf", "shelf", "cabinet", "night_stand", "drawer")}
+FACES_ROOM: dict[str, float] = {"desk": SCREEN_FACES_CAMERA, "sofa_chair": 0.6} | dict.fromkeys(
+    ("dresser", "bookshelf", "shelf", "cabinet", "night_stand", "drawer"), 0.75)
 #: Furniture put down to carry a table lamp or a counter basin drawn as a primary object.
 CARRIERS: dict[str, tuple[str, ...]] = {"lamp": ("night_stand", "endtable", "dresser"), "sink": ("cabinet",)}
 #: place_primary's answer for a small object that needs something to stand on.

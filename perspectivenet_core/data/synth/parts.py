@@ -73,6 +73,16 @@ class PartBuilder:
         self._slots[name] = (material, pick_colour(self.rng, palette))
         return name
 
+    def shadow_slot(self, name: str, of: str, factor: float) -> str:
+        """A surface of ``of``'s material and colour darkened by ``factor``.
+
+        For the shadowed inside seen through narrow gaps (door and drawer seams), which the renderer's
+        ambient occlusion does not darken.
+        """
+        material, colour = self._slots[of]
+        self._slots[name] = (material, (colour * factor).astype(colour.dtype))
+        return name
+
     def box(self, x0: float, x1: float, h0: float, h1: float, z0: float, z1: float, slot: str,
             shape: int = BOX, param: float = 0.0) -> None:
         """Add one part spanning the given ranges, with the surface of ``slot`` and a shape (see :data:`SHAPES`)."""
