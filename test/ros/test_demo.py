@@ -27,8 +27,9 @@ from sample_bag import FRAMES, MAX_MB, SEED, bag_size_mb, write_sample_bag  # no
 #: Largest shipped model file (MiB), as the recipe enforces.
 MAX_MODEL_MB = 25.0
 #: How far (absolute, in AP units) the recomputed mAP@0.15 may be from the recorded one. Measured on an
-#: AVX2 machine: 0.34914 under its own kernels, ATEN_CPU_CAPABILITY=default and NumPy's baseline alike,
-#: equal to the figure recorded on an AVX-512 one; the tolerance is for a model's detections near a threshold.
+#: AVX2 machine for the sample bag before issue #25's renderer: 0.34914 under its own kernels,
+#: ATEN_CPU_CAPABILITY=default and NumPy's baseline alike, equal to the figure recorded on an AVX-512 one
+#: (today's bag: 0.210); the tolerance is for a model's detections near a threshold.
 MAP_TOLERANCE = 0.02
 
 
@@ -144,8 +145,9 @@ def test_shipped_model_estimates_its_own_camera():
         dets = predictor.predict(rec.load_image(), rec.K)  # no pitch/roll: the learned camera
         errors.append((abs(dets.pitch - rec.pitch), abs(dets.roll - rec.roll)))
     pitch_err, roll_err = np.degrees(np.mean(errors, 0))
-    # Measured when it shipped: 5.7° pitch, 2.5° roll over the 20 frames (docs/results.md); the kernels
-    # move it by 2e-7° (AVX2, ATEN_CPU_CAPABILITY=default, NumPy's baseline: 5.7224025-5.7224027°).
+    # Measured on today's sample bag (issue #25's renders): 3.8° pitch, 2.6° roll over the 20 frames
+    # (docs/results.md; 5.7° / 2.5° on the bag before); the kernels moved the earlier figure by 2e-7°
+    # (AVX2, ATEN_CPU_CAPABILITY=default, NumPy's baseline: 5.7224025-5.7224027°).
     assert pitch_err < 8.0 and roll_err < 4.0, (pitch_err, roll_err)
 
 
