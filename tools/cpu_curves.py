@@ -14,7 +14,8 @@ Writes ``OUT/STEM.png`` (validation mAP@0.15 of the 10 main classes with the gro
 gravity, AP2D@0.5 and the symmetry-aware perspective-point error against CPU minutes, one line
 per run), ``OUT/STEM.json`` (every point, and each final model's real-photo count: reference boxes
 of the sample photos found by a same-class detection at 2D IoU >= 0.5, score >= 0.5, the learned
-camera (a fixed 15° pitch for a model without one), as ``make demo-real`` counts them) and ``OUT/STEM.md`` (the final points as a table).
+camera (a fixed 15° pitch for a model without one), as ``make demo-real`` counts them) and
+``OUT/STEM.md`` (the final points as a table).
 """
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-# Learning curves per CPU-minute (issue #21): config/train_frozen.yaml, evaluated every 250 steps.
+# Learning curves per CPU-minute (issue #21): the frozen Lite0 of config/train_frozen.yaml (its schedule shape;
+# docs/results/cpu_curves ran it with --iters 2000), evaluated every 250 steps.
 preset: lite
 short_side: 240
 batch_size: 4

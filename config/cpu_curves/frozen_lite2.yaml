@@ -1,4 +1,5 @@
-# Learning curves per CPU-minute (issue #21): config/train_frozen.yaml with the Lite2 trunk (48/120/352 channels), evaluated every 250 steps.
+# Learning curves per CPU-minute (issue #21): frozen_lite0.yaml with the Lite2 trunk (48/120/352 channels),
+# evaluated every 250 steps (docs/results/cpu_curves ran it with --iters 1000).
 preset: lite
 short_side: 240
 batch_size: 4
