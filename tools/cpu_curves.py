@@ -49,13 +49,15 @@ def read_points(run: Path) -> dict:
     log = run / "log.jsonl"
     if not log.is_file():
         raise FileNotFoundError(f"{run}: no log.jsonl (not a training run folder)")
-    records = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    from perspectivenet_core.engine.curves import read_log
+
+    train, val = read_log(log)
     cache = json.loads((run / "feature_cache.json").read_text()) if (run / "feature_cache.json").is_file() else None
     offset = float(cache.get("build_cpu_s") or 0.0) if cache else 0.0
-    vals = [r for r in records if r.get("split") == "val" and "cpu_s" in r]
+    vals = [r for r in val if "cpu_s" in r]
     if not vals:
         raise ValueError(f"{log}: no validation record with cpu_s (train with --val and eval_every)")
-    steps = [r for r in records if "loss" in r and "cpu_s" in r]
+    steps = [r for r in train if "cpu_s" in r]
     points = [{"iter": r["iter"], "cpu_min": (r["cpu_s"] + offset) / 60.0,
                **{k: r.get(k) for k, _, _ in FIGURES}} for r in vals]
     return {"points": points, "cache_cpu_min": offset / 60.0, "cache": cache,

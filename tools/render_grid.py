@@ -11,7 +11,6 @@ for example the same seeds generated at two commits of the renderer. Row ``i`` s
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -20,11 +19,12 @@ import numpy as np
 
 def _images(folder: Path) -> dict[int, Path]:
     """Image id → image file of a generated set."""
+    from perspectivenet_core.data.omni3d_json import read_dataset
+
     meta = folder / "synthrooms.json"
     if not meta.is_file():
         raise FileNotFoundError(f"{folder}: no synthrooms.json (not a folder perspectivenet-synth wrote)")
-    data = json.loads(meta.read_text())
-    return {int(im["id"]): folder / im["file_path"] for im in data["images"]}
+    return {rec.image_id: folder / rec.file_name for rec in read_dataset(meta)}
 
 
 def _tile(path: Path, width: int, label: str) -> np.ndarray:
