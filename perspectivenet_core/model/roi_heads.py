@@ -64,7 +64,7 @@ class PerspectiveRoIHeads(RoIHeads):
                  heatmap_roi_pool: MultiScaleRoIAlign | None, heatmap_branch: HeatmapBranch | None,
                  box3d_head: nn.Module, box3d_predictor: Box3dPredictor, fusion: Fusion,
                  distance_coder: BinResidualCoder, yaw_coder: BinResidualCoder,
-                 weights: LossConfig, switches: LossSwitches) -> None:
+                 weights: LossConfig, switches: LossSwitches, yaw_relative_to_ray: bool = False) -> None:
         super().__init__(box_roi_pool, box_head, box_predictor, fg_iou_thresh, bg_iou_thresh,
                          batch_size_per_image, positive_fraction, None, score_thresh, nms_thresh,
                          detections_per_img)
@@ -72,6 +72,7 @@ class PerspectiveRoIHeads(RoIHeads):
         self.heatmap_roi_pool, self.heatmap_branch = heatmap_roi_pool, heatmap_branch
         self.box3d_head, self.box3d_predictor, self.fusion = box3d_head, box3d_predictor, fusion
         self.distance_coder, self.yaw_coder = distance_coder, yaw_coder
+        self.yaw_relative_to_ray = yaw_relative_to_ray  # ModelConfig.yaw_frame == "ray"
         self.weights, self.switches = weights, switches
         self.consistency_enabled = False  # set by PerspectiveNet.set_consistency_losses
         self.last_stats: dict[str, float] = {}  # figures of the last forward for the training log (not losses)
@@ -123,6 +124,8 @@ class PerspectiveRoIHeads(RoIHeads):
         yaw = self.yaw_coder.decode_logits(out["yaw_logits"], out["yaw_res"])
         size = decode_size(out["size"], mean_sizes)
         centre = backproject(centre_px, distance, K, pitch, roll)
+        if self.yaw_relative_to_ray:  # the bins hold the yaw relative to the ray through the centre
+            yaw = yaw + ray_angle(centre).detach()
         out["boxes3d"] = torch.cat([centre, size, yaw[:, None]], -1)
         return out
 
@@ -135,7 +138,7 @@ class PerspectiveRoIHeads(RoIHeads):
         if self.switches.symmetry_turns is not None and len(gt3d):
             gt3d, gt_points = self.best_labelling(out, boxes, gt3d, gt_points, gt["labels"] - 1, mean_sizes)
         dist_bin, dist_res = self.distance_coder.encode(gt3d[:, :3].norm(dim=-1))
-        yaw_bin, yaw_res = self.yaw_coder.encode(gt3d[:, 6])
+        yaw_bin, yaw_res = self.yaw_coder.encode(self._yaw_target(gt3d))
         losses = {
             "loss_dis": w.dis * L.bin_residual_loss(out["dist_logits"], out["dist_res"], dist_bin, dist_res),
             "loss_ori": w.ori * L.bin_residual_loss(out["yaw_logits"], out["yaw_res"], yaw_bin, yaw_res),
@@ -158,6 +161,10 @@ class PerspectiveRoIHeads(RoIHeads):
         if self.consistency_enabled and self.switches.use_proj_loss:
             losses["loss_proj"] = w.proj * L.projection_loss(out["boxes3d"], gt_points, boxes, K, pitch, roll)
         return losses
+
+    def _yaw_target(self, gt3d: Tensor) -> Tensor:
+        """The value the yaw bins learn for GT boxes (Tensor[N, 7] in L): their yaw, or relative to their ray."""
+        return gt3d[:, 6] - ray_angle(gt3d[:, :3]) if self.yaw_relative_to_ray else gt3d[:, 6]
 
     @torch.no_grad()
     def best_labelling(self, out: dict[str, Tensor], boxes: Tensor, gt3d: Tensor, gt_points: Tensor,
@@ -184,7 +191,7 @@ class PerspectiveRoIHeads(RoIHeads):
         if "points" in out:
             target = L._bounded(normalize_points(cand_pts.reshape(n * R, 9, 2), rep(boxes)))
             cost += w.pp * (L._bounded(rep(out["points"])) - target).square().mean((1, 2))
-        yaw_bin, yaw_res = self.yaw_coder.encode(flat3d[:, 6])
+        yaw_bin, yaw_res = self.yaw_coder.encode(self._yaw_target(flat3d))
         r = rep(out["yaw_res"]).gather(1, yaw_bin[:, None])[:, 0]
         cost += w.ori * (F.cross_entropy(rep(out["yaw_logits"]), yaw_bin, reduction="none")
                          + F.smooth_l1_loss(r, yaw_res, beta=L.SMOOTH_L1_BETA, reduction="none"))
@@ -268,6 +275,15 @@ class PerspectiveRoIHeads(RoIHeads):
             for b, lab, s, p, b3 in zip(boxes, labels, scores, points.split(counts), out["boxes3d"].split(counts))
         ]
         return result, {}
+
+
+def ray_angle(centres: Tensor) -> Tensor:
+    """Angle about L's y axis of the rays through ``centres`` (Tensor[N, 3] in L), radians.
+
+    ``R_y(θ)`` turns L's z axis onto the ray's horizontal direction, so an object on that ray
+    with yaw ``θ + a`` shows the camera the side that one straight ahead with yaw ``a`` does.
+    """
+    return torch.atan2(centres[:, 0], centres[:, 2])
 
 
 def _extend(rois: Tensor) -> Tensor:
