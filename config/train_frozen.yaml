@@ -9,10 +9,10 @@ batch_size: 4
 optimizer: adamw
 lr: 0.001
 weight_decay: 0.0001
-max_iters: 4000
-lr_steps: [3200, 3700]
+max_iters: 10000
+lr_steps: [8000, 9300]
 warmup_iters: 100
-consistency_from: 1600     # L_p and L_proj for the last 60 %, as train_lite.yaml
+consistency_from: 4000     # L_p and L_proj for the last 60 %, as train_lite.yaml
 checkpoint_every: 100
 eval_every: 0
 photometric: 0.0

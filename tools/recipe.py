@@ -12,11 +12,14 @@ Steps (each prints the command it runs; every step may be rerun):
    if missing. A split is generated into ``.NAME.tmp`` and renamed when complete, so an
    interrupted generation restarts cleanly.
 2. ``train``: the :data:`STAGES` in order, each ``perspectivenet-train --config ...`` on its
-   own ``CACHE/runs/NAME`` folder: ``compact`` (``config/train_compact.yaml``, from random
-   weights), ``compact_ft`` (``config/train_compact_ft.yaml``) and ``default``
-   (``config/train_default.yaml``: the camera head, symmetry-aware targets, the consistency
-   losses and photometric randomisation on top of the trained detector). A stage starts from
-   the previous one's final weights (``Stage.init_from``, passed as ``--init-from``). Each is
+   own ``CACHE/runs/NAME`` folder. Today one stage, ``default`` (``config/train_frozen.yaml``,
+   issue #21): the EfficientNet-Lite0 trunk frozen at its ImageNet weights, its outputs for every
+   training image and its mirror computed once into the feature cache (``$PN_CACHE/features/``,
+   built by the run's first step), and the FPN, RPN, RoI branches and camera head trained from
+   it. ``--previous`` runs the previous default's three stages instead (:data:`PREVIOUS_STAGES`:
+   the compact network from random weights, ``compact`` and ``compact_ft``, then ``default``
+   with ``config/train_default.yaml``; about 2 h 40 min on two cores). A stage starts from the
+   previous one's final weights (``Stage.init_from``, passed as ``--init-from``). Each is
    resumable (rerunning continues where it stopped); a finished stage is left as it is.
 3. ``eval``: model selection, then the test evaluation. Each stage's final model is evaluated
    on ``val`` (``runs/NAME/eval_val/``); the best validation mAP@0.15 (main classes) is chosen
@@ -43,15 +46,20 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import resource
 import shlex
 import shutil
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 #: The repository checkout this module lives in (config/, docs/, perspectivenet_core/models/).
 REPO = Path(__file__).resolve().parents[1]
+#: The shipped default model's training (issue #21): frozen Lite0 trained from the feature cache.
+FROZEN_CONFIG = REPO / "config" / "train_frozen.yaml"
+#: The previous default model's last stage (the compact network with the camera head, issue #11).
 DEFAULT_CONFIG = REPO / "config" / "train_default.yaml"
 COMPACT_CONFIG = REPO / "config" / "train_compact.yaml"
 COMPACT_FT_CONFIG = REPO / "config" / "train_compact_ft.yaml"
@@ -86,17 +94,20 @@ class Stage:
     init_from: str | None = None
 
 
-#: The default model's training: the compact detector from random weights in two stages, then the
-#: stage that adds the learned camera (FINETUNE_CONFIG is that network, for users' fine-tuning).
-STAGES = (Stage("compact", COMPACT_CONFIG), Stage("compact_ft", COMPACT_FT_CONFIG, init_from="compact"),
-          Stage("default", DEFAULT_CONFIG, init_from="compact_ft"))
+#: The default model's training: one run of the frozen Lite0 from the feature cache
+#: (FINETUNE_CONFIG is that network, for users' fine-tuning).
+STAGES = (Stage("default", FROZEN_CONFIG),)
+#: The previous default model's training (``--previous``): the compact detector from random weights
+#: in two stages, then the stage that adds the learned camera.
+PREVIOUS_STAGES = (Stage("compact", COMPACT_CONFIG), Stage("compact_ft", COMPACT_FT_CONFIG, init_from="compact"),
+                   Stage("default", DEFAULT_CONFIG, init_from="compact_ft"))
 TINY_STAGES = (Stage("default", "tiny"), Stage("default_ft", "tiny", init_from="default"))
 
 
 #: The default model's data: train / val / test at the training camera, and a test split at
 #: a camera size never used in training. Seed ranges are disjoint.
 SPLITS = (
-    Split("train", 0, 2000, (640, 480)),
+    Split("train", 0, 5000, (640, 480)),
     Split("val", 1_000_000, 200, (640, 480)),
     Split("test", 2_000_000, 200, (640, 480)),
     Split("test_730x530", 2_100_000, 100, (730, 530)),
@@ -124,6 +135,8 @@ EVALS = (Evaluation("test", "test"), Evaluation("test", "test_learned_camera", g
 VAL_EVAL = "eval_val"
 #: The eval step's choice, in ``CACHE/runs/`` (and copied to docs/results/).
 SELECTION_FILE = "selected.json"
+#: Wall-clock and CPU time of each step, summed over reruns, in ``CACHE/runs/``.
+TIMES_FILE = "recipe_times.json"
 TINY_SPLITS = tuple(Split(s.name, s.seed, n, size) for s, n, size in zip(
     SPLITS, (4, 2, 2, 2), ((128, 96), (128, 96), (128, 96), (146, 106))))
 
@@ -297,7 +310,8 @@ class Recipe:
         stage = self.selected_stage()
         run_dir = self.stage_dir(stage)
         model = run_dir / "model.safetensors"
-        copies = [(self.selection_file, self.results_out / SELECTION_FILE)]
+        copies = [(self.selection_file, self.results_out / SELECTION_FILE),
+                  (self.times_file, self.results_out / TIMES_FILE)]
         copies += [(run_dir / folder / name, self.results_out / published / name)
                    for published, folder in ((("val", VAL_EVAL),) + tuple((e.published, e.folder) for e in EVALS))
                    for name in EVAL_FILES]
@@ -336,8 +350,38 @@ class Recipe:
         self._say(f"cache {self.cache}; stages {stages}; device {self.device}; steps {','.join(steps)}"
                   + (" (dry run)" if self.dry_run else ""))
         for step in steps:
+            wall, cpu = time.monotonic(), _children_cpu_s()
             getattr(self, step)()
+            if not self.dry_run:
+                self._record_time(step, time.monotonic() - wall, _children_cpu_s() - cpu)
         self._say("done")
+
+    @property
+    def times_file(self) -> Path:
+        return self.cache / "runs" / TIMES_FILE
+
+    def _record_time(self, step: str, wall_s: float, cpu_s: float) -> None:
+        """Add one step's wall-clock and CPU seconds (its commands') to ``runs/recipe_times.json``.
+
+        A step that was rerun (after an interruption, or to continue) adds to its earlier times,
+        so the file sums what building the model from nothing cost across sessions.
+        """
+        path = self.times_file
+        times = json.loads(path.read_text()) if path.is_file() else {}
+        entry = times.setdefault(step, {"wall_s": 0.0, "cpu_s": 0.0, "runs": 0})
+        entry["wall_s"] += wall_s
+        entry["cpu_s"] += cpu_s
+        entry["runs"] += 1
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(times, indent=2) + "\n")
+        self._say(f"{step}: {wall_s / 60:.1f} min wall, {cpu_s / 60:.1f} CPU-min (all runs of this step: "
+                  f"{entry['wall_s'] / 60:.1f} min wall) -> {path}")
+
+
+def _children_cpu_s() -> float:
+    """User + system CPU seconds of the finished child processes (the steps' commands)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _has_camera_head(checkpoint: Path) -> bool:
@@ -364,6 +408,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=_steps, default=STEPS, help=f"comma-separated subset of {','.join(STEPS)}")
     p.add_argument("--config", default=None, help="one training config run instead of the stages (default: "
                    + ", ".join(f"{st.name}: {Path(st.config).relative_to(REPO)}" for st in STAGES) + ")")
+    p.add_argument("--previous", action="store_true",
+                   help="the previous default model's three compact stages instead of " + ", ".join(
+                       f"{st.name}: {Path(st.config).relative_to(REPO)}" for st in STAGES))
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads for training")
     p.add_argument("--workers", type=int, default=None, help="SynthRooms processes (default: all cores)")
     p.add_argument("--model-out", type=Path, default=DEFAULT_MODEL_OUT, help="where publish copies the model")
@@ -394,7 +441,7 @@ def main(argv: list[str] | None = None) -> int:
                         workers=args.workers or 1, iters=2, splits=TINY_SPLITS, model_out=args.model_out,
                         results_out=args.results_out, max_model_mb=None, dry_run=args.dry_run)
     else:
-        stages = (Stage("default", args.config),) if args.config else STAGES
+        stages = (Stage("default", args.config),) if args.config else PREVIOUS_STAGES if args.previous else STAGES
         recipe = Recipe(cache, stages=stages, device=args.device, threads=args.threads,
                         workers=args.workers, model_out=args.model_out, results_out=args.results_out,
                         dry_run=args.dry_run)

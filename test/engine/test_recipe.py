@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_splits_are_the_agreed_folders_seeds_and_sizes():
     assert [(s.name, s.seed, s.num, s.size) for s in SPLITS] == [
-        ("train", 0, 2000, (640, 480)), ("val", 1_000_000, 200, (640, 480)),
+        ("train", 0, 5000, (640, 480)), ("val", 1_000_000, 200, (640, 480)),
         ("test", 2_000_000, 200, (640, 480)), ("test_730x530", 2_100_000, 100, (730, 530))]
     ranges = [range(s.seed, s.seed + s.num) for s in SPLITS]
     assert all(set(a).isdisjoint(b) for i, a in enumerate(ranges) for b in ranges[i + 1:])
@@ -44,20 +44,27 @@ def test_committed_configs_load_and_fine_tuning_fits_the_default_network(tmp_pat
     from perspectivenet_core.model.config import ModelConfig
 
     assert recipe.DEFAULT_CONFIG == REPO / "config" / "train_default.yaml"
-    assert [(s.name, s.config, s.init_from) for s in recipe.STAGES] == [
+    assert [(s.name, s.config, s.init_from) for s in recipe.STAGES] == [("default", recipe.FROZEN_CONFIG, None)]
+    assert [(s.name, s.config, s.init_from) for s in recipe.PREVIOUS_STAGES] == [
         ("compact", recipe.COMPACT_CONFIG, None), ("compact_ft", recipe.COMPACT_FT_CONFIG, "compact"),
         ("default", recipe.DEFAULT_CONFIG, "compact_ft")]
-    compact, compact_ft, default, finetune = (load_train_config(p) for p in (
-        recipe.COMPACT_CONFIG, recipe.COMPACT_FT_CONFIG, recipe.DEFAULT_CONFIG, recipe.FINETUNE_CONFIG))
-    assert default.max_iters > 0 and default.model.num_classes == 30
-    assert default.model.camera_head and default.model.symmetry_aware and default.photometric > 0
-    assert 0 <= default.consistency_iter < default.lr_steps[0]  # the consistency losses act over a real share
-    # One network through the stages; the last adds the camera head (and symmetry-aware targets, a loss switch),
-    # which --init-from allows.
+    frozen, compact, compact_ft, default, finetune = (load_train_config(p) for p in (
+        recipe.FROZEN_CONFIG, recipe.COMPACT_CONFIG, recipe.COMPACT_FT_CONFIG, recipe.DEFAULT_CONFIG,
+        recipe.FINETUNE_CONFIG))
+    # The shipped model's run: the frozen ImageNet Lite0 from the feature cache, with the camera head.
+    assert frozen.model.frozen_trunk and frozen.model.backbone == "efficientnet_lite0"
+    assert frozen.model.backbone_weights == "imagenet" and frozen.feature_cache == "auto"
+    assert frozen.model.camera_head and frozen.model.symmetry_aware and frozen.model.num_classes == 30
+    assert frozen.photometric == 0  # cached features: the variation is in the renders
+    assert 0 < frozen.consistency_iter < frozen.lr_steps[0] < frozen.max_iters  # consistency over a real share
+    # The previous recipe: one network through the stages; the last adds the camera head (and symmetry-aware
+    # targets, a loss switch), which --init-from allows.
+    assert default.max_iters > 0 and default.model.camera_head and default.photometric > 0
     assert compact.model == compact_ft.model == dataclasses.replace(default.model, camera_head=False,
                                                                     symmetry_aware=False)
     shipped = ModelConfig.from_dict(read_metadata(recipe.DEFAULT_MODEL_OUT).config)
-    assert finetune.model == shipped == default.model  # --init-from of the shipped model needs its tensors
+    assert finetune.model == shipped == frozen.model  # --init-from of the shipped model needs its tensors
+    assert finetune.feature_cache is None and finetune.photometric > 0  # user data: any image sizes, from images
     lite = load_train_config(recipe.LITE_CONFIG)
     assert lite.model.backbone == "efficientnet_lite0" and lite.model.symmetry_aware and lite.model.camera_head
     assert 0 < lite.consistency_iter < lite.lr_steps[0]
@@ -89,9 +96,7 @@ def test_dry_run_prints_every_command_and_writes_nothing(tmp_path, capsys):
     run = runs / "default"
     for stage in recipe.STAGES:
         assert f"--config {stage.config} --data " in out and f"--out {runs / stage.name} --device cpu" in out
-    assert f"--out {runs / 'compact'} --device cpu --no-progress\n" in out  # from random weights
-    assert f"--init-from {runs / 'compact' / 'model.safetensors'}" in out
-    assert f"--init-from {runs / 'compact_ft' / 'model.safetensors'}" in out
+    assert f"--out {runs / 'default'} --device cpu --no-progress\n" in out and "--init-from" not in out
     assert f"--gt {tmp_path / 'cache' / 'synthrooms' / 'val' / 'synthrooms.json'} --checkpoint " \
            f"{run / 'model.safetensors'} --out {run / 'eval_val'}" in out
     for ev in EVALS:
@@ -190,9 +195,15 @@ def test_tiny_recipe_end_to_end_and_rerun(tmp_path, capsys):
         assert "main" in json.loads((pub / "results" / split / "report.json").read_text())
     assert json.loads((pub / "results" / "selected.json").read_text())["selected"] in ("default", "default_ft")
     assert (pub / "results" / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    times = json.loads((cache / "runs" / "recipe_times.json").read_text())  # what "from nothing" cost
+    assert set(times) == {"data", "train", "eval", "publish"} and times["data"]["runs"] == 1
+    assert times["data"]["wall_s"] > 0 and times["train"]["cpu_s"] > 0  # the commands' CPU, not the recipe's
+    assert json.loads((pub / "results" / "recipe_times.json").read_text())["train"] == times["train"]
     capsys.readouterr()
     assert main(argv) == 0  # rerun: data kept, training already at its end
     assert capsys.readouterr().out.count("exists; kept") == len(SPLITS)
+    rerun = json.loads((cache / "runs" / "recipe_times.json").read_text())
+    assert rerun["data"]["runs"] == 2 and rerun["data"]["wall_s"] >= times["data"]["wall_s"]  # summed
     from perspectivenet_core.engine.config import TrainConfig
 
     second = TrainConfig.from_dict(json.loads((cache / "runs" / "default_ft" / "config.json").read_text()))
