@@ -22,5 +22,5 @@ photometric: 0.8
 model:
   frozen_trunk: true
   loss:
-    pp: 10.0
+    pp: 10.0                     # MSE in extended-RoI units is ~1e-3 at a few px: weight it up (as the overfit test)
     proj: 10.0

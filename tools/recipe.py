@@ -406,11 +406,10 @@ def build_parser() -> argparse.ArgumentParser:
                                                             "~/.cache/perspectivenet)")
     p.add_argument("--device", default="auto", help="training/evaluation device: cpu | cuda | auto")
     p.add_argument("--steps", type=_steps, default=STEPS, help=f"comma-separated subset of {','.join(STEPS)}")
-    p.add_argument("--config", default=None, help="one training config run instead of the stages (default: "
-                   + ", ".join(f"{st.name}: {Path(st.config).relative_to(REPO)}" for st in STAGES) + ")")
+    stages = ", ".join(f"{st.name}: {Path(st.config).relative_to(REPO)}" for st in STAGES)
+    p.add_argument("--config", default=None, help=f"one training config run instead of the stages (default: {stages})")
     p.add_argument("--previous", action="store_true",
-                   help="the previous default model's three compact stages instead of " + ", ".join(
-                       f"{st.name}: {Path(st.config).relative_to(REPO)}" for st in STAGES))
+                   help=f"the previous default model's three compact stages instead of {stages}")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads for training")
     p.add_argument("--workers", type=int, default=None, help="SynthRooms processes (default: all cores)")
     p.add_argument("--model-out", type=Path, default=DEFAULT_MODEL_OUT, help="where publish copies the model")

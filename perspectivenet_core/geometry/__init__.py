@@ -10,7 +10,7 @@ from .boxes import (
 )
 from .camera import (
     backproject, clip_boxes2d, denormalize_points, normalize_points, perspective_points, project,
-    scale_intrinsics, scale_points,
+    ray_angle, scale_intrinsics, scale_points,
 )
 from .flip import (
     FLIP_POINT_ORDER, flip_annotation, flip_boxes2d, flip_boxes3d, flip_intrinsics, flip_perspective_points,

@@ -86,6 +86,27 @@ def backproject(uv: Tensor, distance: Tensor, K: Tensor, pitch: Tensor, roll: Te
     return camera_to_level(p_c[..., None, :], as_tensor(pitch, uv), as_tensor(roll, uv))[..., 0, :]
 
 
+@numpy_io
+def ray_angle(points: Tensor) -> Tensor:
+    """Angle about L's y axis of the rays from the camera centre through ``points``, radians.
+
+    ``R_y(θ)`` turns L's z axis onto the ray's horizontal direction, so an object on that ray
+    with yaw ``θ + a`` shows the camera the side that one straight ahead with yaw ``a`` does
+    (``ModelConfig.yaw_frame="ray"``).
+
+    Args:
+        points (Tensor[..., 3]): in L.
+
+    Returns:
+        Tensor[...].
+
+    >>> ray_angle(torch.tensor([1.0, 0.3, 1.0]))
+    tensor(0.7854)
+    """
+    check_last_dims(points, (3,), "points")
+    return torch.atan2(points[..., 0], points[..., 2])
+
+
 def _extended(rois: Tensor) -> tuple[Tensor, Tensor]:
     """Origin (x1 − w/2, y1 − h/2) and size (2w, 2h) of extended RoIs, sizes kept ≥ EPS."""
     check_last_dims(rois, (4,), "rois")

@@ -25,7 +25,9 @@ from torchvision.ops import MultiScaleRoIAlign
 
 import torch.nn.functional as F
 
-from ..geometry import MAX_TURNS, backproject, box_corners, denormalize_points, normalize_points, perspective_points
+from ..geometry import (
+    MAX_TURNS, backproject, box_corners, denormalize_points, normalize_points, perspective_points, ray_angle,
+)
 from ..geometry import relabellings
 from . import losses as L
 from .coder import BinResidualCoder, decode_size, encode_size
@@ -275,15 +277,6 @@ class PerspectiveRoIHeads(RoIHeads):
             for b, lab, s, p, b3 in zip(boxes, labels, scores, points.split(counts), out["boxes3d"].split(counts))
         ]
         return result, {}
-
-
-def ray_angle(centres: Tensor) -> Tensor:
-    """Angle about L's y axis of the rays through ``centres`` (Tensor[N, 3] in L), radians.
-
-    ``R_y(θ)`` turns L's z axis onto the ray's horizontal direction, so an object on that ray
-    with yaw ``θ + a`` shows the camera the side that one straight ahead with yaw ``a`` does.
-    """
-    return torch.atan2(centres[:, 0], centres[:, 2])
 
 
 def _extend(rois: Tensor) -> Tensor:

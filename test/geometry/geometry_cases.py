@@ -68,6 +68,7 @@ def cases(degenerate: bool = False) -> dict[str, tuple]:
         "project": (G.level_to_camera(p3, pitch, roll), K),
         "quaternion_to_matrix": (q,),
         "quaternion_to_yaw_pitch_roll": (q,),
+        "ray_angle": (p3,),
         "rot_x": (angles,),
         "rot_y": (angles,),
         "rot_z": (angles,),

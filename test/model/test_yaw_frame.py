@@ -11,9 +11,8 @@ import pytest
 import torch
 
 from perspectivenet_core.categories import CLASS_TO_ID
-from perspectivenet_core.geometry import perspective_points
+from perspectivenet_core.geometry import perspective_points, ray_angle
 from perspectivenet_core.model import ModelConfig, build_model
-from perspectivenet_core.model.roi_heads import ray_angle
 
 from model_scenes import make_target
 
