@@ -39,8 +39,8 @@ def wood(base, q, axis, size, phase):
     across = q.sum(0) - g
     freq = 25.0 + 20.0 * _hash(phase)
     rings = np.sin(across * freq + 2.0 * np.sin(g * 2.3 + phase) + phase)
-    fine = np.sin(across * 310.0 + g * 3.0 + phase)
-    mod = 0.93 + 0.05 * rings * rings + 0.015 * fine
+    fine = np.sin(across * 310.0 + g * 3.0 + 1.5 * np.sin(g * 11.0 + phase) + phase)
+    mod = 0.86 + 0.14 * rings * rings + 0.04 * fine
     return base * mod[None]
 
 

@@ -94,3 +94,24 @@ def test_lamps_and_windows_light_the_scene_within_range():
         scene = build_scene(seed, SMALL)
         img = scene.record.image
         assert 20 < img.mean() < 235, f"scene {seed} is black or white: mean {img.mean():.1f}"
+
+
+def test_wood_grain_shows_at_the_scale_a_crop_sees_it():
+    """Across a door front (a 60 × 40 cm face, sampled every 5 mm, about a pixel of a cabinet 2 m away)
+    light and dark grain differ by 15 % of the colour or more, about a mean near the palette colour; a
+    grain a few per cent deep reads as cardboard (ImageNet "carton") in the realism measure.
+    """
+    from perspectivenet_core.data.synth.textures import wood
+
+    u, v = np.meshgrid(np.arange(-0.3, 0.3, 0.005), np.arange(-0.2, 0.2, 0.005))
+    n = u.size
+    q = np.stack([u.ravel(), v.ravel(), np.zeros(n)]).astype(np.float32)  # a face normal to z
+    size = np.tile(np.array([[0.6], [0.4], [0.02]], np.float32), (1, n))
+    base = np.full((3, n), 0.6, np.float32)
+    for phase in (0.1, 0.7, 2.3):
+        mod = wood(base, q, np.full(n, 2), size, np.full(n, phase, np.float32))[0] / 0.6
+        assert 0.88 < float(mod.mean()) < 1.0
+        lo, hi = np.percentile(mod, [5, 95])
+        assert hi - lo > 0.15, f"phase {phase}: grain spans only {hi - lo:.3f} of the colour"
+        step = np.abs(np.diff(mod.reshape(u.shape), axis=0))  # next sample across the grain
+        assert float(np.median(step)) > 0.01, "no fine grain between neighbouring samples"
