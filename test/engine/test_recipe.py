@@ -36,6 +36,25 @@ TWO_STAGES = (recipe.Stage("default", recipe.DEFAULT_CONFIG),
               recipe.Stage("default_ft", recipe.FINETUNE_CONFIG, init_from="default"))
 
 
+def test_the_renders_comparison_is_the_frozen_recipe_at_4000_steps():
+    """config/renders_ab.yaml (docs/results.md, old renders against new) is the shipped run's network and
+    optimiser with its schedule shortened in proportion, so the comparison speaks for the recipe."""
+    import dataclasses
+
+    from perspectivenet_core.engine.config import load_train_config
+
+    ab, frozen = load_train_config(REPO / "config" / "renders_ab.yaml"), load_train_config(recipe.FROZEN_CONFIG)
+    assert ab.model == frozen.model
+    assert ab.max_iters == 4000
+    for a, f in zip(ab.lr_steps, frozen.lr_steps, strict=True):
+        assert a / ab.max_iters == pytest.approx(f / frozen.max_iters, abs=0.01)
+    assert ab.consistency_iter / ab.max_iters == pytest.approx(frozen.consistency_iter / frozen.max_iters)
+    same = {"max_iters", "lr_steps", "consistency_iter", "consistency_from", "eval_every"}
+    for field in dataclasses.fields(frozen):
+        if field.name not in same:
+            assert getattr(ab, field.name) == getattr(frozen, field.name), field.name
+
+
 def test_committed_configs_load_and_fine_tuning_fits_the_default_network(tmp_path):
     import dataclasses
 
