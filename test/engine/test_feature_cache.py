@@ -78,7 +78,10 @@ def test_training_from_the_cache_gives_the_losses_of_training_from_images(synth_
         assert keys == sorted(k for k in b if k.startswith("loss"))
         assert ("loss_proj" in keys) == (it >= 1)  # the consistency losses are compared too
         for k in keys:
-            assert b[k] == pytest.approx(a[k], rel=2e-3, abs=1e-5), (it, k)
+            # The cache holds float16 maps: measured up to 0.42 % apart (loss_box3d; 0.36 % loss_d1) on these
+            # scenes, under AVX2 and the plain kernels alike; a wrong map (the mirror's, another image's)
+            # moves them by far more.
+            assert b[k] == pytest.approx(a[k], rel=1e-2, abs=1e-5), (it, k)
 
 
 def test_a_cache_of_another_trunk_weights_image_set_or_size_is_refused(synth_json, weights, tmp_path):

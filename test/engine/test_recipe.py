@@ -37,8 +37,11 @@ TWO_STAGES = (recipe.Stage("default", recipe.DEFAULT_CONFIG),
 
 
 def test_the_renders_comparison_is_the_frozen_recipe_at_4000_steps():
-    """config/renders_ab.yaml (docs/results.md, old renders against new) is the shipped run's network and
-    optimiser with its schedule shortened in proportion, so the comparison speaks for the recipe."""
+    """config/renders_ab.yaml (docs/results.md, old renders against new) is the shipped run's setup.
+
+    The network and optimiser are the shipped run's, the schedule shortened in proportion, so the
+    comparison speaks for the recipe.
+    """
     import dataclasses
 
     from perspectivenet_core.engine.config import load_train_config
