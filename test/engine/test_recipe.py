@@ -52,9 +52,9 @@ def test_the_renders_comparison_is_the_frozen_recipe_at_4000_steps():
     for a, f in zip(ab.lr_steps, frozen.lr_steps, strict=True):
         assert a / ab.max_iters == pytest.approx(f / frozen.max_iters, abs=0.01)
     assert ab.consistency_iter / ab.max_iters == pytest.approx(frozen.consistency_iter / frozen.max_iters)
-    same = {"max_iters", "lr_steps", "consistency_iter", "consistency_from", "eval_every"}
+    schedule = {"max_iters", "lr_steps", "consistency_iter", "consistency_from", "eval_every"}
     for field in dataclasses.fields(frozen):
-        if field.name not in same:
+        if field.name not in schedule:
             assert getattr(ab, field.name) == getattr(frozen, field.name), field.name
 
 
