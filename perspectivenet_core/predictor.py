@@ -74,9 +74,9 @@ class Detections:
         """
         if not (np.isfinite(self.pitch) and np.isfinite(self.roll)):
             return np.zeros(len(self), dtype=bool)
-        n = len(self)
-        parts = (self.scores.reshape(n, -1), self.boxes2d.reshape(n, -1), self.points.reshape(n, -1),
-                 self.boxes3d.reshape(n, -1), self.corners_cam.reshape(n, -1))
+        n = len(self)  # explicit widths: reshape(0, -1) cannot infer one, and an empty set is a normal frame
+        parts = (self.scores.reshape(n, 1), self.boxes2d.reshape(n, 4), self.points.reshape(n, 18),
+                 self.boxes3d.reshape(n, 7), self.corners_cam.reshape(n, 24))
         return np.all(np.isfinite(np.concatenate(parts, axis=1)), axis=1)
 
     def of_classes(self, names: Sequence[str]) -> Detections:

@@ -247,8 +247,15 @@ class DetectorCore:
                 except Exception as error:  # one frame never ends the loop (bad input has its own path)
                     if self._stop.is_set() or not self.node.context.ok():
                         continue  # shutting down: publishers may already be gone
-                    self.stats.frame_skipped("internal_error")
-                    self._log("internal_error", f"frame failed: {type(error).__name__}: {error}", error=True)
+                    self._report_internal_error(error)
+
+    def _report_internal_error(self, error: Exception) -> None:
+        """Count and log a frame that failed inside the node; a failure while reporting is counted, never raised."""
+        self.stats.frame_skipped("internal_error")
+        try:
+            self._log("internal_error", f"frame failed: {type(error).__name__}: {error}", error=True)
+        except Exception:  # the loop must outlive its own error path (a logger that refuses, a closed stream)
+            self.stats.report_failed()
 
     def _paired_inputs(self, stamp: int):
         """The CameraInfo and Imu nearest to ``stamp``, once newer ones arrived (or after INPUT_GRACE_S)."""
@@ -324,7 +331,11 @@ class DetectorCore:
             return
         self._last_warning[kind] = now
         line = " ".join(text.split())
-        (self.node.get_logger().error if error else self.node.get_logger().warning)(line)
+        # One call site per severity: rclpy refuses a call site whose severity changes between calls.
+        if error:
+            self.node.get_logger().error(line)
+        else:
+            self.node.get_logger().warning(line)
 
     # --- parameters --------------------------------------------------------------------
     def _validate_parameters(self, changed) -> SetParametersResult:

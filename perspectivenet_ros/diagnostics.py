@@ -43,6 +43,7 @@ class DetectorStats:
         self.overlays = 0
         self.damaged = 0  # compressed frames the codec reported damaged (skipped or used)
         self.non_finite = 0  # detections dropped for a non-finite number
+        self.reports_failed = 0  # failures while reporting a failed frame (the log call itself raised)
         self.skipped: Counter[str] = Counter()
         self._in_times: deque[float] = deque(maxlen=WINDOW)
         self._out_times: deque[float] = deque(maxlen=WINDOW)
@@ -75,6 +76,11 @@ class DetectorStats:
         with self._lock:
             self.non_finite += int(n)
 
+    def report_failed(self) -> None:
+        """Reporting a failed frame failed too (e.g. the log call raised); counted, never raised."""
+        with self._lock:
+            self.reports_failed += 1
+
     def frame_done(self, inference_s: float, processing_s: float, latency_s: float, detections: int,
                    overlay: bool = False, stamp_ns: int | None = None, glue_cpu_s: float = 0.0) -> None:
         """A frame was published: Predictor time, receipt→publish time, stamp→publish time, and the
@@ -97,6 +103,7 @@ class DetectorStats:
                 "frames_received": self.received, "frames_processed": self.processed,
                 "frames_dropped": self.dropped, "detections": self.detections, "overlays": self.overlays,
                 "frames_damaged": self.damaged, "detections_non_finite": self.non_finite,
+                "reports_failed": self.reports_failed,
                 "frames_skipped": dict(self.skipped), "input_rate_hz": _rate(self._in_times),
                 "output_rate_hz": _rate(self._out_times), "inference_ms": _median(self._inference_ms),
                 "processing_ms": _median(self._processing_ms), "latency_ms": _median(self._latency_ms),
@@ -110,7 +117,7 @@ def diagnostic_array(stats: dict, *, name: str, hardware_id: str, model: str, de
     for key in ("inference_ms", "processing_ms", "latency_ms", "input_rate_hz", "output_rate_hz"):
         values.append(KeyValue(key=key, value=f"{stats[key]:.3f}"))
     for key in ("frames_received", "frames_processed", "frames_dropped", "detections", "overlays", "frames_damaged",
-                "detections_non_finite"):
+                "detections_non_finite", "reports_failed"):
         values.append(KeyValue(key=key, value=str(stats[key])))
     values.append(KeyValue(key="frames_skipped", value=str(sum(skipped.values()))))
     values.extend(KeyValue(key=f"skipped_{kind}", value=str(count)) for kind, count in sorted(skipped.items()))

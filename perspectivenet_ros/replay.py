@@ -163,11 +163,11 @@ def replay(path: Path, out: Path, options: ReplayOptions = ReplayOptions(), pred
     """
     topics = inspect_bag(path)
     params = detector_params(options, topics)
-    if predictor is None:
-        from .model import apply_settings, load_predictor
+    from .model import apply_settings, load_predictor
 
+    if predictor is None:
         predictor = load_predictor(params)
-        apply_settings(predictor, params)
+    apply_settings(predictor, params)  # a handed-in Predictor too: both runners then answer with the options
     inputs = {topics.image, topics.camera_info} | ({topics.imu} if topics.imu else set())
     summary: dict = {"input": str(path), "output": str(out), "through": options.through}
     with BagRecorder(out) as recorder:
