@@ -102,22 +102,24 @@ def twenty_detections(rec, rng):
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--smoke", action="store_true", help="100 boxes and 20 images instead of 1000 and 500 (does it run?)")
     args = p.parse_args()
+    boxes, images = (100, 20) if args.smoke else (1000, 500)
     torch.set_num_threads(1)
     rng = np.random.default_rng(0)
     out: dict = {"repeat_best_of": args.repeat}
     for name, spread in (("scene_like", 5.0), ("dense", 0.3)):
-        a, b = random_boxes(rng, 1000, spread), random_boxes(rng, 1000, spread)
+        a, b = random_boxes(rng, boxes, spread), random_boxes(rng, boxes, spread)
         iou3d(a[:10], b[:10])  # warm-up (torch, imports)
         t_ours, ours = best_of(lambda: iou3d(a, b), args.repeat)
         t_ref, ref = best_of(lambda: shapely_iou3d(a, b), 1)
-        out[f"iou3d_1000x1000_{name}"] = {
+        out[f"iou3d_{boxes}x{boxes}_{name}"] = {
             "seconds": round(t_ours, 4), "shapely_seconds": round(t_ref, 4),
             "speedup_vs_shapely": round(t_ref / t_ours, 2),
             "overlapping_pairs": float((ref > 0).mean()), "max_abs_diff_vs_shapely": float(np.abs(ours - ref).max()),
         }
         out[f"iou3d_oriented_{name}"] = oriented_timing(a, b, ORIENTED_SIDE[name], args.repeat)
-    gt = [random_scene(rng, i, 10) for i in range(500)]
+    gt = [random_scene(rng, i, 10) for i in range(images)]
     dets = {rec.image_id: twenty_detections(rec, rng) for rec in gt}
     evaluate(gt[:5], {i: dets[i] for i in range(5)})  # warm-up
     t_eval, report = best_of(lambda: evaluate(gt, dets), args.repeat)
@@ -125,7 +127,7 @@ def main() -> None:
         path = write_predictions(Path(tmp) / "pred.json", list(dets), list(dets.values()))
         t_read, preds = best_of(lambda: read_predictions(path, gt), args.repeat)
         t_eval_read, _ = best_of(lambda: evaluate(gt, preds), args.repeat)
-    out["full_evaluation_500_images_20_dets"] = {
+    out[f"full_evaluation_{images}_images_20_dets"] = {
         "seconds_from_detections": round(t_eval, 4), "seconds_read_results_json": round(t_read, 4),
         "seconds_from_parsed_json": round(t_eval_read, 4), "detections": report["counts"]["predictions"],
         "gt_objects": report["counts"]["gt_objects"], "mAP@0.15": report["main"]["mAP_all"],

@@ -93,6 +93,7 @@ def main() -> None:
     parser.add_argument("--role", choices=("bench", "pub", "sub"), default="bench", help=argparse.SUPPRESS)
     parser.add_argument("--seconds", type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument("--size", default="640x480", help=argparse.SUPPRESS)
+    parser.add_argument("--smoke", action="store_true", help="two set-ups at 640x480 only (does it run?)")
     args = parser.parse_args()
     if args.role == "pub":
         return publish(args.frames, args.rate, *(int(v) for v in args.size.split("x")))
@@ -109,6 +110,8 @@ def main() -> None:
                   ("16 MB segment, subscriber only", vga, sixteen, {}),
                   ("16 MB segment, publisher only", vga, {}, sixteen),
                   ("shipped profile in both", vga, shipped, shipped), ("shipped profile in both", hd, shipped, shipped)]
+        if args.smoke:
+            setups = [s for s in setups if s[1] == vga and s[0] in ("defaults", "shipped profile in both")]
         report = {"frames_sent": args.frames, "rate_hz": args.rate, "received": {}}
         for name, size, sub_env, pub_env in setups:
             report["received"][f"{name}, {size[0]}x{size[1]}"] = trial(args.frames, args.rate, size, sub_env, pub_env)

@@ -1,6 +1,6 @@
 """Run every benchmark in bench/ with small N and gather their JSON into one file (``make bench``).
 
-    .venv/bin/python bench/run_all.py [--out bench_results.json] [--only bench_model bench_node ...]
+    .venv/bin/python bench/run_all.py [--out bench_results.json] [--only bench_model bench_node ...] [--smoke]
 
 Each benchmark runs as its own process (so their thread settings and imports do not mix)
 and prints one JSON object; this script stores them under their names, with the command,
@@ -50,6 +50,20 @@ BENCHMARKS: dict[str, list[str]] = {
 }
 
 
+#: name → arguments of the smoke run (``--smoke``, the test suite's): every benchmark at the smallest size that
+#: still runs all of its code, to catch a benchmark that no longer runs; its figures mean nothing.
+SMOKE: dict[str, list[str]] = {
+    "bench_model": ["--presets", "tiny", "--shipped", "--n", "1", "--train-n", "1", "--threads", "1"],
+    "bench_node": ["--frames", "2", "--replay-frames", "2", "--inference-reps", "1", "--threads", "1",
+                   "--model", str(SHIPPED)],
+    "bench_synth": ["--scenes", "1", "--workers", "1", "--size", "160x120"],
+    "bench_eval": ["--repeat", "1", "--smoke"],
+    "bench_transport": ["--frames", "2", "--smoke"],
+    "bench_train_step": ["--steps", "1", "--scenes", "2", "--threads", "1"],
+    "bench_realism": ["--scenes", "1"],
+}
+
+
 def parse_json_output(text: str) -> dict:
     """The JSON object a benchmark printed (from its first line starting with '{')."""
     lines = text.splitlines()
@@ -80,13 +94,15 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=REPO / "bench_results.json")
     p.add_argument("--only", nargs="+", choices=list(BENCHMARKS), default=list(BENCHMARKS))
+    p.add_argument("--smoke", action="store_true", help="each benchmark at the smallest size (does it still run?)")
     args = p.parse_args(argv)
+    table = SMOKE if args.smoke else BENCHMARKS
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=REPO)
     results: dict = {"meta": {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                               "git_commit": commit.stdout.strip() or None, "cpu_count": os.cpu_count(),
                               "machine": platform.machine(), "python": platform.python_version()}}
     for name in args.only:
-        results[name] = run_one(name, BENCHMARKS[name])
+        results[name] = run_one(name, table[name])
         status = "failed" if "error" in results[name] else "ok"
         print(f"[bench] {name}: {status} in {results[name]['wall_s']} s", file=sys.stderr, flush=True)
     text = json.dumps(results, indent=1)
