@@ -45,6 +45,20 @@ def norm_layer(cfg: ModelConfig) -> Callable[[int], nn.Module]:
     return FrozenBatchNorm2d
 
 
+def fpn_norm_layer(cfg: ModelConfig) -> Callable[[int], nn.Module] | None:
+    """The FPN's norm-layer factory of a Lite trunk (``cfg.fpn_norm``), or None for no norm.
+
+    "auto" keeps the rule earlier checkpoints were built with: the trunk's norm, and none after a
+    frozen-BN trunk (frozen statistics of randomly initialised layers would be meaningless).
+    "gn" is GroupNorm: it keeps the scale of the trained layers behind a frozen trunk in check.
+    """
+    if cfg.fpn_norm == "gn":
+        return lambda ch: nn.GroupNorm(math.gcd(cfg.gn_groups, ch), ch)
+    if cfg.fpn_norm == "none" or cfg.norm == "frozen_bn":
+        return None
+    return norm_layer(cfg)
+
+
 def build_backbone(cfg: ModelConfig, *, load_weights: bool = True
                    ) -> tuple[BackboneWithFPN, AnchorGenerator, list[str]]:
     """Trunk + FPN, the matching anchor generator and the FPN levels RoIAlign pools from.
@@ -204,9 +218,8 @@ def _lite_fpn(cfg: ModelConfig, *, load_weights: bool) -> tuple[BackboneWithFPN,
     for module in [trunk] if cfg.frozen_trunk else frozen:
         module.requires_grad_(False)
     channels = trunk.feature_info.channels()
-    # No norm in the FPN: its layers start from random weights (frozen statistics would be meaningless).
-    fpn_norm = None if cfg.norm == "frozen_bn" else norm_layer(cfg)
-    backbone = TrunkWithFPN(trunk, channels, cfg.fpn_channels, norm_layer=fpn_norm, frozen_trunk=cfg.frozen_trunk)
+    backbone = TrunkWithFPN(trunk, channels, cfg.fpn_channels, norm_layer=fpn_norm_layer(cfg),
+                            frozen_trunk=cfg.frozen_trunk)
     names = [str(i) for i in range(len(channels))]
     levels = len(channels) + 1  # + the max-pool level ("pool")
     if len(cfg.anchor_sizes) != levels:

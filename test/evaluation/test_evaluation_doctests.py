@@ -7,7 +7,7 @@ import pytest
 #: Reference values by hand and by Monte-Carlo: `make test-kernels` reruns them under other kernels.
 pytestmark = pytest.mark.numerics
 
-WITH_EXAMPLES = ["iou", "iou_oriented", "ap", "errors", "predictions"]
+WITH_EXAMPLES = ["iou", "iou_oriented", "ap", "errors", "predictions", "head_health"]
 
 
 @pytest.mark.parametrize("name", WITH_EXAMPLES)
