@@ -16,6 +16,8 @@ the ratios each benchmark measures against its baseline in the same run:
 - ``bench_transport``: raw frames received between two processes per Fast DDS set-up (the table in docs/ros.md).
 - ``bench_train_step``: a training step of today's recipe against a frozen trunk from images and from
   the feature cache (same batch, alternated), and the cache's size and build time per image.
+- ``bench_head_health``: per head of the shipped model the effective rank of its hidden layer, dead units,
+  input scale and the linear yaw probes on a few SynthRooms test scenes (tools/head_health.py at small N).
 - ``bench_realism``: the share of SynthRooms objects and of real-photo boxes that ImageNet Lite0 and Lite2
   recognise (``make realism`` at small N), and its cost.
 
@@ -47,6 +49,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "bench_transport": ["--frames", "20"],
     "bench_train_step": ["--steps", "3", "--scenes", "8", "--threads", "2"],
     "bench_realism": ["--scenes", "6"],
+    "bench_head_health": ["--scenes", "12"],
 }
 
 
@@ -61,6 +64,7 @@ SMOKE: dict[str, list[str]] = {
     "bench_transport": ["--frames", "2", "--smoke"],
     "bench_train_step": ["--steps", "1", "--scenes", "2", "--threads", "1"],
     "bench_realism": ["--scenes", "1"],
+    "bench_head_health": ["--scenes", "2", "--no-probe"],
 }
 
 
