@@ -17,7 +17,8 @@ ground-truth 2D boxes as RoIs (so every head sees the same objects, whatever the
   mean, for the 2D head that of the class logits, for the camera head the spread of the pitch;
 - ``probe``: a linear probe of the yaw bin (non-symmetric classes, the class one-hot added to every
   feature set, trained on 80 % of the images and tested on the rest): bin accuracy and mean yaw
-  error (degrees) on the class alone, on the head's input and on its hidden layer.
+  error (degrees) on the class alone, on the head's input, on its hidden layer and on the fused features
+  its predictor reads; beside them the head's own yaw bins on the same test objects.
 
 :func:`measure` returns all of it as a JSON-ready dict; :func:`markdown_table` renders the table of
 docs/model-selection.md. ``tools/head_health.py`` is the command line.
@@ -167,6 +168,14 @@ def _yaw_kl(logits: Tensor, labels: Tensor) -> float:
     return float(torch.cat(kl).mean()) if kl else 0.0
 
 
+def _train_split(images: Tensor, seed: int) -> Tensor:
+    """Bool mask of the rows whose image is among a seeded PROBE_TRAIN_SHARE of the images."""
+    ids = images.unique()
+    rng = np.random.default_rng(seed)
+    train_ids = torch.as_tensor(rng.permutation(ids.numpy())[: max(1, int(PROBE_TRAIN_SHARE * len(ids)))])
+    return torch.isin(images, train_ids)
+
+
 def linear_probe(features: Tensor | None, labels: Tensor, yaw: Tensor, images: Tensor, *, num_classes: int,
                  bins: int = 12, steps: int = 300, weight_decay: float = 1e-3, seed: int = 0) -> dict[str, float]:
     """Yaw-bin probe: logistic regression on ``features`` (Tensor[N, D] or None: the class alone) + class one-hot.
@@ -178,10 +187,7 @@ def linear_probe(features: Tensor | None, labels: Tensor, yaw: Tensor, images: T
     x = onehot if features is None else torch.cat([features.float(), onehot], 1)
     width = 2 * math.pi / bins
     target = (((yaw + math.pi) % (2 * math.pi)) // width).long().clamp(0, bins - 1)
-    ids = images.unique()
-    rng = np.random.default_rng(seed)
-    train_ids = torch.as_tensor(rng.permutation(ids.numpy())[: max(1, int(PROBE_TRAIN_SHARE * len(ids)))])
-    train = torch.isin(images, train_ids)
+    train = _train_split(images, seed)
     test = ~train
     if int(test.sum()) == 0 or int(train.sum()) == 0:
         raise ValueError("linear_probe: too few images to split into training and test objects")
@@ -209,6 +215,20 @@ def linear_probe(features: Tensor | None, labels: Tensor, yaw: Tensor, images: T
             "train_objects": int(train.sum()), "test_objects": int(test.sum())}
 
 
+def own_yaw_bins(logits: Tensor, yaw: Tensor, images: Tensor) -> dict[str, float]:
+    """The 3D head's own yaw bins (its most likely bin's centre) on the probe's test objects, for comparison."""
+    bins = logits.shape[1]
+    width = 2 * math.pi / bins
+    target = (((yaw + math.pi) % (2 * math.pi)) // width).long().clamp(0, bins - 1)
+    test = ~_train_split(images, 0)  # the same split as linear_probe's
+    pred = logits[test].argmax(1)
+    centre = -math.pi + (pred.double() + 0.5) * width
+    error = torch.remainder(centre - yaw[test].double() + math.pi, 2 * math.pi) - math.pi
+    return {"bin_accuracy": round(float((pred == target[test]).double().mean()), 3),
+            "yaw_error_deg": round(float(error.abs().mean() * 180 / math.pi), 1),
+            "train_objects": int((~test).sum()), "test_objects": int(test.sum())}
+
+
 def measure(model: nn.Module, dataset: Any, indices: Sequence[int], *, probe: bool = True) -> dict[str, Any]:
     """Every head's figures (module docstring) on ``dataset[indices]`` with GT RoIs; a JSON-ready dict."""
     data = collect(model, dataset, indices)
@@ -232,7 +252,10 @@ def measure(model: nn.Module, dataset: Any, indices: Sequence[int], *, probe: bo
                     num_classes=len(CLASSES))
         report["probe"] = {"class_only": linear_probe(None, **args),
                            "box3d_input": linear_probe(data["box3d_input"][asym], **args),
-                           "box3d_hidden": linear_probe(data["box3d_hidden"][asym], **args)}
+                           "box3d_hidden": linear_probe(data["box3d_hidden"][asym], **args),
+                           "box3d_fused": linear_probe(data["fused"][asym], **args),
+                           "model_output": own_yaw_bins(data["yaw_logits"][asym], data["yaw"][asym],
+                                                        data["image"][asym])}
     return report
 
 
