@@ -2,8 +2,9 @@
 
 Without a norm, the FPN layers trained on the frozen Lite0 trunk grew (AdamW at 1e-3) until the RoI
 features averaged |x| ≈ 24 and the 3D and perspective-point heads' first pre-activations ≈ 1,400: the
-heads saturated and output their class prior. GroupNorm after each FPN convolution makes the RoI
-features independent of the FPN weights' scale. Checkpoints written before keep their FPN (no norm).
+heads saturated and output their class prior. GroupNorm after each FPN convolution (``fpn_norm: gn``,
+config/train_frozen_gn.yaml) makes the RoI features independent of the FPN weights' scale.
+Checkpoints written before keep their FPN (no norm).
 """
 from __future__ import annotations
 
@@ -30,8 +31,9 @@ def _roi_feature_scale(model, image: torch.Tensor) -> float:
 
 
 @pytest.mark.slow
-def test_shipped_recipe_roi_features_do_not_grow_with_the_fpn_weights():
-    config = load_train_config(REPO / "config" / "train_frozen.yaml").model
+@pytest.mark.parametrize("config_file, invariant", [("train_frozen_gn.yaml", True), ("train_frozen.yaml", False)])
+def test_roi_features_keep_their_scale_whatever_the_fpn_weights_with_groupnorm(config_file, invariant):
+    config = load_train_config(REPO / "config" / config_file).model
     torch.manual_seed(0)
     model = build_model(config)
     image = torch.rand(3, 240, 320, generator=torch.Generator().manual_seed(1))
@@ -41,18 +43,20 @@ def test_shipped_recipe_roi_features_do_not_grow_with_the_fpn_weights():
             if isinstance(module, nn.Conv2d):
                 module.weight.mul_(10.0)  # what training did to the un-normalised FPN, and more
     after = _roi_feature_scale(model, image)
-    assert 0.3 < before < 3.0, before
-    assert after == pytest.approx(before, rel=0.05), (before, after)
+    if invariant:  # the candidate recipe: GroupNorm after each FPN convolution
+        assert 0.3 < before < 3.0, before
+        assert after == pytest.approx(before, rel=0.05), (before, after)
+    else:  # the shipped model's recipe (no norm): the scale follows the weights, as training made it do
+        assert after > 5 * before, (before, after)
 
 
 def test_fpn_norm_choices_and_old_configs():
-    assert ModelConfig.lite().fpn_norm == "gn"
     old = {k: v for k, v in ModelConfig.lite().to_dict().items() if k != "fpn_norm"}  # a checkpoint of before
     assert ModelConfig.from_dict(old).fpn_norm == "auto"
     from perspectivenet_core.model.backbone import fpn_norm_layer
 
     assert fpn_norm_layer(ModelConfig.from_dict(old)) is None  # frozen-BN trunk, "auto": no norm, as before
-    assert isinstance(fpn_norm_layer(ModelConfig.lite())(128), nn.GroupNorm)
+    assert isinstance(fpn_norm_layer(ModelConfig.lite(fpn_norm="gn"))(128), nn.GroupNorm)
     assert fpn_norm_layer(ModelConfig.lite(fpn_norm="none")) is None
     with pytest.raises(ValueError, match="fpn_norm"):
         ModelConfig.compact(fpn_norm="gn")
