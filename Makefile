@@ -51,7 +51,7 @@ DEVICE ?= auto
 demo: $(STAMP)
 	$(VENV)/bin/python tools/demo.py --out $(DEMO_OUT)
 
-# Five real SUN RGB-D photos (../shared/data/sunrgbd_samples) through the node: overlays only.
+# Five real SUN RGB-D photos (data/sunrgbd_samples) through the node: overlays only.
 demo-real: $(STAMP)
 	$(VENV)/bin/python tools/demo.py --real --out $(DEMO_OUT)/real
 

@@ -1,7 +1,7 @@
 """Learning curves per CPU-minute: validation figures of training runs against the CPU time they took.
 
     tools/cpu_curves.py --run NAME=RUN_DIR[=LABEL] [--run ...] --out docs/results [--stem cpu_curves]
-        [--real-dir ../shared/data/sunrgbd_samples] [--no-real]
+        [--real-dir data/sunrgbd_samples] [--no-real]
 
 Each run folder is a ``perspectivenet-train`` run trained with ``--val`` and ``eval_every``: its
 ``log.jsonl`` holds one ``"split": "val"`` record per evaluation with ``cpu_s``, the training

@@ -18,7 +18,7 @@ replayed through the detector node over DDS (perspectivenet-replay's ``--through
 regression test's reference), one overlay to ``docs/overlay.png``, and re-renders the generated
 tables of ``docs/results.md`` and ``README.md`` (``tools/results_tables.py``).
 
-Real images (``--real``): the five SUN RGB-D photos of ``../shared/data/sunrgbd_samples/N/``
+Real images (``--real``): the five SUN RGB-D photos of ``data/sunrgbd_samples/N/``
 (``img.jpg``, ``cam_K.txt``) are written into a JPEG bag with their K and replayed
 through the node with its default gravity source, the model's learned camera (``--pitch-deg``
 fixes the pitch instead, roll 0; a model without a camera head gets a typical 15°). Output:
@@ -51,7 +51,7 @@ import results_tables  # tools/results_tables.py, beside this file
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE_BAG = REPO / "data" / "sample_bag"
-REAL_DIR = REPO.parent / "shared" / "data" / "sunrgbd_samples"
+REAL_DIR = REPO / "data" / "sunrgbd_samples"
 RESULTS_JSON = REPO / "docs" / "results" / "sample_bag.json"
 README_OVERLAY = REPO / "docs" / "overlay.png"
 #: Largest README figure (bytes).

@@ -7,7 +7,7 @@ The measure of ``perspectivenet_core.evaluation.realism`` (issue 25): each objec
 2D box and classified; recognised = its kind's ImageNet class in the top 5. Objects: the scenes
 of seeds ``seed … seed + scenes − 1`` (default: the first 60 scenes of the test split,
 ``tools/recipe.py`` SPLITS, at 640×480; visibility ≥ 0.5, box sides ≥ 24 px), and the reference
-boxes of the real photos in ``--photos`` (default ``../shared/data/sunrgbd_samples``; skipped with
+boxes of the real photos in ``--photos`` (default ``data/sunrgbd_samples``; skipped with
 a warning when absent). Two classifiers by default: Lite0 (the detector's trunk) and Lite2 (not
 the trunk), so renders are not tuned to one network. Writes ``OUT/realism.json`` (every count,
 each object's top-5) and ``OUT/realism.md`` (the table), and prints the table.
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-PHOTOS = REPO.parent / "shared" / "data" / "sunrgbd_samples"
+PHOTOS = REPO / "data" / "sunrgbd_samples"
 DEFAULT_OUT = REPO / "docs" / "results"
 #: The first scene of the test split (tools/recipe.py SPLITS), its camera size.
 SEED, SCENES, SIZE = 2_000_000, 60, (640, 480)

@@ -14,7 +14,7 @@ from perspectivenet_core.categories import CLASSES
 from perspectivenet_core.evaluation import realism
 
 REPO = Path(__file__).resolve().parents[2]
-SAMPLES = REPO.parent / "shared" / "data" / "sunrgbd_samples"
+SAMPLES = REPO / "data" / "sunrgbd_samples"
 sys.path.insert(0, str(REPO / "tools"))
 import realism as realism_tool  # noqa: E402  tools/realism.py
 
@@ -54,7 +54,7 @@ def test_crop_holds_the_pixels_whose_centres_are_in_the_box():
         realism.crop(image, (9, 0, 12, 3))
 
 
-@pytest.mark.skipif(not (SAMPLES / "1" / "img.jpg").is_file(), reason="no SUN RGB-D sample photos beside the checkout")
+@pytest.mark.skipif(not (SAMPLES / "1" / "img.jpg").is_file(), reason="no SUN RGB-D photos in data/sunrgbd_samples")
 def test_lite0_recognises_a_real_photos_chair_and_desk():
     clf = _lite0()
     assert clf.size == 224

@@ -70,7 +70,7 @@ def test_input_size_and_postprocessing_knobs_settable():
 
 
 # --------------------------------------------------------------------------- EfficientNet-Lite0
-SAMPLES = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "sunrgbd_samples"
+SAMPLES = Path(__file__).resolve().parents[2] / "data" / "sunrgbd_samples"
 
 
 def _tf_preprocessed(rgb, size: int = 224) -> torch.Tensor:
@@ -80,7 +80,7 @@ def _tf_preprocessed(rgb, size: int = 224) -> torch.Tensor:
 
 
 def _test_image():
-    """A real SUN RGB-D photo beside the checkout if there is one, else the sample bag's first frame."""
+    """A real SUN RGB-D photo of data/sunrgbd_samples if there is one, else the sample bag's first frame."""
     photo = SAMPLES / "1" / "img.jpg"
     if photo.is_file():
         return cv2.imread(str(photo))[:, :, ::-1], True

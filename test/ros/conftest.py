@@ -8,9 +8,9 @@ import torch
 
 from perspectivenet_ros.testing import RosGraph
 
-#: The SUN RGB-D samples: the shared folder beside the repository (../shared, here and in CI).
+#: The SUN RGB-D sample photos shipped in the checkout (data/sunrgbd_samples/README.md).
 REPO = Path(__file__).resolve().parents[2]
-SUNRGBD_DIRS = (REPO / ".." / "shared" / "data" / "sunrgbd_samples",)
+SUNRGBD_DIRS = (REPO / "data" / "sunrgbd_samples",)
 
 
 @pytest.fixture(autouse=True, scope="module")

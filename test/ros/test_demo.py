@@ -117,7 +117,7 @@ def test_shipped_model_reaches_the_recorded_sample_bag_map(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not (demo.REAL_DIR / "1" / "img.jpg").is_file(), reason="no SUN RGB-D samples beside the repo")
+@pytest.mark.skipif(not (demo.REAL_DIR / "1" / "img.jpg").is_file(), reason="no photos in data/sunrgbd_samples")
 def test_demo_real_writes_an_overlay_per_photo(tmp_path, tiny_checkpoint):
     folder = demo.REAL_DIR
     summary = demo.run_real(tmp_path / "real", folder=folder, model=str(tiny_checkpoint), score_threshold=0.0,

@@ -29,7 +29,7 @@ class Sensor:
 #: Sensors of SUN RGB-D (and NYU v2) with their published colour-camera intrinsics.
 SENSORS: tuple[Sensor, ...] = (
     Sensor("kinect_v1", 640, 480, 518.857, 519.470, 325.582, 253.736),  # NYU Depth v2
-    Sensor("kinect_v2", 730, 530, 529.5, 529.5, 365.0, 265.0),  # SUN RGB-D kv2 (shared/data samples)
+    Sensor("kinect_v2", 730, 530, 529.5, 529.5, 365.0, 265.0),  # SUN RGB-D kv2 (data/sunrgbd_samples)
     Sensor("xtion", 640, 480, 570.342, 570.342, 320.0, 240.0),  # SUN RGB-D xtion (B3DO / SUN3D)
     Sensor("realsense", 681, 531, 691.584, 691.584, 362.777, 264.750),  # SUN RGB-D realsense
 )
