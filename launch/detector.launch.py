@@ -5,7 +5,7 @@
         [namespace:=front] [lifecycle:=true]
 
 Defaults: the installed ``config/detector.yaml`` (model, gravity source and every other
-parameter are set there or in your own file), the camera topics of DESIGN.md
+parameter are set there or in your own file), the camera topics of docs/design.md
 (``/camera/image_raw``, ``/camera/camera_info``, ``/imu/data``). ``lifecycle:=true`` starts the
 managed node ``detector_lifecycle`` (then ``ros2 lifecycle set /perspectivenet configure``
 and ``activate``). ``dds_profile`` (default: ``$FASTRTPS_DEFAULT_PROFILES_FILE`` if set, else the

@@ -3,8 +3,8 @@
 A *class id* outside the model is the 0-based index into :data:`CLASSES`; inside the
 model (torchvision convention) label 0 is background and class id ``i`` is label
 ``i + 1``. The typical extents ship with the package (``data/sunrgbd_class_sizes.json``,
-copied from the project's shared data with their sources); the model's own size prior
-is computed from its training annotations and stored in its checkpoint.
+with the source of each figure); the model's own size prior is computed from its
+training annotations and stored in its checkpoint.
 """
 from __future__ import annotations
 

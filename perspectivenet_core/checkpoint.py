@@ -1,6 +1,6 @@
 """Model checkpoints: one ``.safetensors`` file, weights plus JSON metadata, never a pickle.
 
-Layout (format version ``"perspectivenet-1"``, see DESIGN.md "Checkpoints"): the tensors
+Layout (format version ``"perspectivenet-1"``, see docs/design.md "Checkpoint format"): the tensors
 are the model's ``state_dict()``; the safetensors header metadata (``dict[str, str]``) holds
 
 ===================  ==================================================================

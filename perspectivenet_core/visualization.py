@@ -4,7 +4,7 @@ One function, :func:`draw_detections`, shared by the ROS node's ``~/overlay``, t
 SynthRooms preview and ``tools/geometry_picture.py``. It is plain
 numpy + OpenCV (a handful of cv2 calls per object, no per-pixel Python).
 
-Convention (see DESIGN.md and :mod:`perspectivenet_core.geometry`): pixel coordinates
+Convention (see docs/design.md and :mod:`perspectivenet_core.geometry`): pixel coordinates
 ``(u, v)`` with integer values at pixel centres, as OpenCV draws them. Perspective point
 0 is the projected centre, points 1…8 are the corners a…h, so the 3D edge between
 corners ``(i, j)`` of :data:`~perspectivenet_core.geometry.EDGES` joins points

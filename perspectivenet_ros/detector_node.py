@@ -3,8 +3,8 @@
 Topics (relative, so remappable): subscribes ``image`` (``sensor_msgs/Image``) or, with
 ``compressed:=true``, ``image/compressed`` (``CompressedImage``), ``camera_info`` and, while
 ``gravity_source`` is ``imu`` (only then), ``imu``, each with its own QoS (:mod:`.inputs`);
-publishes ``~/markers`` (MarkerArray, DESIGN.md layout), ``~/overlay`` (rgb8 Image, only when
-subscribed or ``overlay:=on``) and ``/diagnostics``.
+publishes ``~/markers`` (MarkerArray, the layout of docs/design.md), ``~/overlay`` (rgb8 Image,
+only when subscribed or ``overlay:=on``) and ``/diagnostics``.
 Every output carries the input image's header.
 
 Latest-frame semantics: the image callback only stores the newest message in a one-slot

@@ -13,7 +13,7 @@ Convention:
     - Image data rows are ``step`` bytes (≥ width · bytes per pixel; padding ignored);
       multi-byte pixels follow ``is_bigendian``.
     - The Imu is expressed in the camera optical frame C; at rest its
-      ``linear_acceleration`` is ``−9.81 · g_C`` (DESIGN.md), and
+      ``linear_acceleration`` is ``−9.81 · g_C`` (docs/design.md), and
       ``orientation_covariance[0] = −1`` marks "no orientation" (REP 145).
 """
 from __future__ import annotations

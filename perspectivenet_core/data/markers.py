@@ -1,6 +1,6 @@
 """The MarkerArray layout of detections and ground truth, free of any ROS import.
 
-DESIGN.md fixes the layout: one ``DELETEALL`` marker, then per object, in the
+docs/design.md fixes the layout: one ``DELETEALL`` marker, then per object, in the
 image's frame and with its stamp, markers sharing the object's ``id``:
 
 - ns ``boxes``: CUBE, pose = centre + orientation ``R_cl·R_y(yaw)`` in the optical

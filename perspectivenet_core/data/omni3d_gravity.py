@@ -1,6 +1,6 @@
 """Gravity of an Omni3D image and its objects' boxes in the level frame L.
 
-Convention (DESIGN.md): an object's ``R_cam = R_cl(pitch, roll) · R_y(yaw)``, so its
+Convention (docs/design.md): an object's ``R_cam = R_cl(pitch, roll) · R_y(yaw)``, so its
 y column is gravity in C. Omni3D files do not store the camera's pitch/roll; the
 image's gravity is taken from its *first* valid object (``valid3D``, in front of
 the camera, ``R_cam`` a rotation; failing that, any ``valid3D`` rotation) and every

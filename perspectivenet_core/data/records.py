@@ -1,6 +1,6 @@
 """In-memory records of annotated images: the one shape every reader and writer shares.
 
-Units and frames follow DESIGN.md: pixels with integer coordinates at pixel
+Units and frames follow docs/design.md: pixels with integer coordinates at pixel
 centres; a *tight* 2D box of visible pixels spans ``[min − ½, max + ½]`` in both
 axes; ``box3d`` is ``(cx, cy, cz, dx, dy, dz, yaw)`` in the level frame L; angles in
 radians; ``points`` are the 9 perspective points ``[centre, a … h]`` in pixels.

@@ -2,7 +2,7 @@
 
 Convention::
 
-    box = (cx, cy, cz, dx, dy, dz, yaw) in the level frame L (y down, see DESIGN.md)
+    box = (cx, cy, cz, dx, dy, dz, yaw) in the level frame L (y down, see docs/design.md)
 
     footprint  = the bottom face e f g h projected on the x–z plane: a rectangle,
                  counter-clockwise in (x, z) coordinates (box_corners, BOTTOM_FACE)

@@ -4,7 +4,7 @@ Convention::
 
     box        = centre c (3,), full extents s = (dx, dy, dz) along its own axes,
                  rotation R (3, 3) whose columns are the box's x, y, z axes
-    corner     = c + R · (sx·dx/2, sy·dy/2, sz·dz/2)    (DESIGN.md's corner signs)
+    corner     = c + R · (sx·dx/2, sy·dy/2, sz·dz/2)    (docs/design.md's corner signs)
     from_level = (cx, cy, cz, dx, dy, dz, yaw) in L → c, s, R = R_y(yaw): the same
                  box as iou.iou3d sees; any frame works as long as both boxes share it
 
@@ -113,7 +113,7 @@ class OrientedBoxes:
         return OrientedBoxes(self.center[idx], self.size[idx], self.rotation[idx])
 
     def corners(self) -> np.ndarray:
-        """Corners (N, 8, 3) in DESIGN.md's order a … h."""
+        """Corners (N, 8, 3) in docs/design.md's order a … h."""
         from ..geometry import CORNER_SIGNS
 
         signs = np.asarray(CORNER_SIGNS, dtype=np.float64)

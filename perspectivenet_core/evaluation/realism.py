@@ -91,7 +91,7 @@ def load_classifier(name: str = "efficientnet_lite0", *, size: int | None = None
 def crop(image: np.ndarray, box: Sequence[float]) -> np.ndarray:
     """The pixels of ``image`` (H, W, 3) inside ``box`` (x1, y1, x2, y2), clipped to the image.
 
-    Convention: pixel ``(u, v)`` is centred at integer ``(u, v)`` (DESIGN.md); the crop holds every
+    Convention: pixel ``(u, v)`` is centred at integer ``(u, v)`` (docs/design.md); the crop holds every
     pixel whose centre lies in the box, at least one a side: ``(0.6, 1.4, 3.4, 4.6)`` → u 1..3, v 2..4.
 
     Raises:

@@ -1,7 +1,8 @@
 """The one module that owns frames, box layout, corner order and pixel conventions.
 
-See DESIGN.md ("Frames", "3D boxes") for the contracts; every function here is
-batched torch (differentiable, any device, float32/float64) and also accepts numpy.
+See docs/design.md ("Coordinate frames", "3D boxes and corner order", "Pixel conventions")
+for the contracts; every function here is batched torch (differentiable, any device,
+float32/float64) and also accepts numpy.
 Angles are radians everywhere.
 """
 from .boxes import (

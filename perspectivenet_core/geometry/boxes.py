@@ -1,6 +1,6 @@
 """Gravity-aligned 3D boxes in the level frame L: layout, corners and edges.
 
-Convention (fixed, see DESIGN.md)::
+Convention (fixed, see docs/design.md)::
 
     box = (cx, cy, cz, dx, dy, dz, yaw)       metres / radians, in L (y down)
 

@@ -1,6 +1,6 @@
 """Pinhole projection, perspective points, extended-RoI normalisation and intrinsics.
 
-Convention (fixed, see DESIGN.md): pixels follow OpenCV/ROS — ``(u, v)`` with
+Convention (fixed, see docs/design.md): pixels follow OpenCV/ROS — ``(u, v)`` with
 integer coordinates at pixel centres, ``[u v 1]ᵀ ∝ K · p_C``. A pixel ``i`` covers
 ``[i − ½, i + ½]``; an image of width W spans ``u ∈ [−½, W − ½]``.
 

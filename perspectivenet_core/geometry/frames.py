@@ -1,6 +1,6 @@
 """Camera optical frame C and gravity-aligned level frame L.
 
-Convention (fixed, see DESIGN.md)::
+Convention (fixed, see docs/design.md)::
 
     C (REP 103 optical)          L (level)
         z forward                    z forward, horizontal

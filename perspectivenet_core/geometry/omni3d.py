@@ -1,6 +1,6 @@
 """Conversion between our Box3D-in-L (+ pitch/roll) and Omni3D's camera-frame fields.
 
-Convention (fixed, see DESIGN.md)::
+Convention (fixed, see docs/design.md)::
 
     center_cam = R_cl · c
     dimensions = [dz, dy, dx]            Omni3D's (width, height, length)

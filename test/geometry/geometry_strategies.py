@@ -60,7 +60,7 @@ def scenes(draw, n: int | None = None) -> tuple[np.ndarray, np.ndarray, float, f
 
 
 def R_y_by_hand(yaw: float) -> np.ndarray:
-    """DESIGN.md's object rotation, written out."""
+    """docs/design.md's object rotation, written out."""
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 

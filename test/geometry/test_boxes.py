@@ -1,4 +1,4 @@
-"""The corner order of the contract (DESIGN.md, "3D boxes"), checked literally."""
+"""The corner order of the contract (docs/design.md, "3D boxes and corner order"), checked literally."""
 import math
 
 import numpy as np

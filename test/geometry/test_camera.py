@@ -60,7 +60,7 @@ def test_normalize_denormalize_round_trip(roi, pts):
     x1, y1, x2, y2 = roi
     w, h = x2 - x1, y2 - y1
     np.testing.assert_allclose(n, np.stack([(p[:, 0] - x1 + w / 2) / (2 * w), (p[:, 1] - y1 + h / 2) / (2 * h)], -1),
-                               atol=1e-12)  # DESIGN.md's formula
+                               atol=1e-12)  # docs/design.md's formula
 
 
 def test_roi_corners_map_to_quarter_and_three_quarters():

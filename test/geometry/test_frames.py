@@ -29,7 +29,7 @@ def test_R_cl_is_Rz_roll_times_Rx_pitch_and_its_y_column_is_gravity(pitch, roll)
     Rx = np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
     R = G.R_cl(np.array(pitch), np.array(roll))
     np.testing.assert_allclose(R, Rz @ Rx, atol=1e-14)
-    gravity_by_hand = np.array([-sr * cp, cr * cp, sp])  # DESIGN.md, "Frames"
+    gravity_by_hand = np.array([-sr * cp, cr * cp, sp])  # docs/design.md, "Coordinate frames"
     np.testing.assert_allclose(R @ np.array([0.0, 1.0, 0.0]), gravity_by_hand, atol=1e-14)
     np.testing.assert_allclose(G.gravity_from_pitch_roll(np.array(pitch), np.array(roll)), gravity_by_hand, atol=1e-14)
 

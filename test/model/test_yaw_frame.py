@@ -73,7 +73,7 @@ def test_decoded_yaw_is_the_bins_yaw_plus_the_ray_of_the_decoded_centre():
 
 
 def test_ray_angle_follows_the_rotation_convention():
-    """R_y(θ)·(0, 0, 1) = (sin θ, 0, cos θ) (DESIGN.md): the ray at angle θ."""
+    """R_y(θ)·(0, 0, 1) = (sin θ, 0, cos θ) (docs/design.md): the ray at angle θ."""
     theta = torch.tensor([0.3, -1.2, 2.5])
     centres = torch.stack([2 * torch.sin(theta), torch.full_like(theta, 0.4), 2 * torch.cos(theta)], -1)
     torch.testing.assert_close(ray_angle(centres), theta)

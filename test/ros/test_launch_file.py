@@ -29,7 +29,7 @@ def test_the_launch_file_declares_its_arguments_and_both_nodes():
     assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
     inputs = next(n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id == "INPUTS")
     assert ast.literal_eval(inputs.value) == (("image", "/camera/image_raw"), ("camera_info", "/camera/camera_info"),
-                                              ("imu", "/imu/data"))  # DESIGN.md's topics
+                                              ("imu", "/imu/data"))  # docs/design.md's topics
     declared = {c.args[0].value for c in _calls(tree, "DeclareLaunchArgument") if c.args and
                 isinstance(c.args[0], ast.Constant)}
     assert declared == {"params_file", "namespace", "lifecycle", "dds_profile"}  # + one per input, in a loop

@@ -1,6 +1,6 @@
 """Camera sampling: real depth-camera intrinsics, SUN RGB-D-like height, pitch and roll.
 
-Convention: the camera centre is the origin of both C and L (DESIGN.md); the floor
+Convention: the camera centre is the origin of both C and L (docs/design.md); the floor
 is the plane ``y = height`` in L (y points down). Pitch > 0 looks down.
 """
 from __future__ import annotations
