@@ -102,7 +102,8 @@ def twenty_detections(rec, rng):
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--repeat", type=int, default=3)
-    p.add_argument("--smoke", action="store_true", help="100 boxes and 20 images instead of 1000 and 500 (does it run?)")
+    p.add_argument("--smoke", action="store_true",
+                   help="100 boxes and 20 images instead of 1000 and 500 (does it run?)")
     args = p.parse_args()
     boxes, images = (100, 20) if args.smoke else (1000, 500)
     torch.set_num_threads(1)

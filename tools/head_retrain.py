@@ -104,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     result = trainer.train()
     tail = [r for r in result.losses if r["iter"] > args.steps * 3 // 4] or result.losses
     summary = {"variant": args.variant, "model": str(args.model), "steps": args.steps, "lr": args.lr,
-               "last_quarter_mean": {k: sum(r[k] for r in tail) / len(tail) for k in LOSS_KEYS if tail and k in tail[0]}}
+               "last_quarter_mean": {k: sum(r[k] for r in tail) / len(tail)
+                                     for k in LOSS_KEYS if tail and k in tail[0]}}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(json.dumps(summary))
     return 0

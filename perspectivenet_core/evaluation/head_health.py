@@ -68,7 +68,7 @@ def dead_share(hidden: Tensor) -> float:
 
 
 def _mlp(head: nn.Module, x: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-    """torchvision ``TwoMLPHead`` by hand: (flattened input, first pre-activation, hidden output)."""
+    """The ``TwoMLPHead`` of torchvision by hand: (flattened input, first pre-activation, hidden output)."""
     flat = x.flatten(1)
     pre = head.fc6(flat)
     return flat, pre, F.relu(head.fc7(F.relu(pre)))

@@ -97,7 +97,8 @@ def _figures(report: dict) -> dict[str, float | None]:
         value = errors.get(key)
         return None if value is None else round(float(value["mean"]), 3)
 
-    return {"mAP3D": report["main"]["mAP"], "metric": report["main"]["metric"], "AP2D@0.5": report["ap2d@0.5"]["main_mAP"],
+    return {"mAP3D": report["main"]["mAP"], "metric": report["main"]["metric"],
+            "AP2D@0.5": report["ap2d@0.5"]["main_mAP"],
             "yaw_sym_deg": mean("yaw_deg_sym"), "pp_px_sym": mean("pp_px_sym"), "distance_rel": mean("distance_rel")}
 
 
@@ -133,6 +134,6 @@ def markdown_table(rows: Mapping[str, Mapping[str, float | None]]) -> str:
         for key in keys:
             value = figures.get(key)
             cells.append("–" if value is None else (f"{100 * value:.1f}" if key.startswith(("mAP", "AP")) else
-                                                     f"{value:.3g}"))
+                                                    f"{value:.3g}"))
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -33,14 +33,14 @@ from perspectivenet_ros.conversions import rgb_to_image
 from perspectivenet_ros.marker_cdr import marker_array_cdr
 from perspectivenet_ros.markers import boxes_from_markers, detection_fields, detections_to_markers
 from perspectivenet_ros.overlay import draw_overlay
-from perspectivenet_ros.testing import Camera, camera_info, header, stamp_of, wait_for
+from perspectivenet_ros.testing import Camera, camera_info, header, wait_for
 from test_ros_detector import H, K, W, assert_markers_match, scene
 
 PITCH_DEG = 5.729577951308232  # 0.1 rad
 
 
 def detections(n: int, non_finite: tuple[int, ...] = (), seed: int = 0) -> Detections:
-    """``n`` plausible detections (sorted by score), NaN in one number of each index in ``non_finite``."""
+    """``n`` plausible detections, sorted by score, with NaN in one number of each index in ``non_finite``."""
     rng = np.random.default_rng(seed)
     ids = rng.integers(0, len(CLASSES), n)
     x1, y1 = rng.uniform(0, W / 2, n), rng.uniform(0, H / 2, n)
