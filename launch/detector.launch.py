@@ -6,7 +6,8 @@
 
 Defaults: the installed ``config/detector.yaml`` (model, gravity source and every other
 parameter are set there or in your own file), the camera topics of docs/design.md
-(``/camera/image_raw``, ``/camera/camera_info``, ``/imu/data``). ``lifecycle:=true`` starts the
+(``/camera/image_raw``, ``/camera/camera_info``, ``/imu/data``); with ``compressed: true`` in
+the parameters the node reads ``<image>/compressed`` (e.g. ``/camera/image_raw/compressed``). ``lifecycle:=true`` starts the
 managed node ``detector_lifecycle`` (then ``ros2 lifecycle set /perspectivenet configure``
 and ``activate``). ``dds_profile`` (default: ``$FASTRTPS_DEFAULT_PROFILES_FILE`` if set, else the
 installed ``config/fastdds_large_frames.xml``) is set as ``FASTRTPS_DEFAULT_PROFILES_FILE`` for
@@ -41,7 +42,9 @@ def generate_launch_description() -> LaunchDescription:
     ]
     common = dict(package=PACKAGE, name="perspectivenet", namespace=LaunchConfiguration("namespace"),
                   output="screen", parameters=[LaunchConfiguration("params_file")],
-                  remappings=[(name, LaunchConfiguration(name)) for name, _ in INPUTS])
+                  remappings=[(name, LaunchConfiguration(name)) for name, _ in INPUTS]
+                  # compressed:=true reads image/compressed: image_transport's name beside the image topic
+                  + [("image/compressed", [LaunchConfiguration("image"), "/compressed"])])
     lifecycle = LaunchConfiguration("lifecycle")
     return LaunchDescription([
         *arguments,

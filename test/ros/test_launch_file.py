@@ -40,6 +40,10 @@ def test_the_launch_file_declares_its_arguments_and_both_nodes():
                   for kw in c.keywords if kw.arg == "condition"}
     assert conditions == {"IfCondition", "UnlessCondition"}  # exactly one of the two starts
     assert "detector.yaml" in _constants(tree) and "perspectivenet" in _constants(tree)
+    # compressed:=true subscribes image/compressed: remapped beside the image topic, as image_transport names it
+    compressed = [t for t in ast.walk(tree) if isinstance(t, ast.Tuple) and t.elts
+                  and isinstance(t.elts[0], ast.Constant) and t.elts[0].value == "image/compressed"]
+    assert len(compressed) == 1 and "/compressed" in _constants(compressed[0])
     from perspectivenet_ros.dds import PROFILE_NAME, PROFILE_VARIABLE
 
     profile = next(n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id == "PROFILE_VARIABLE")
