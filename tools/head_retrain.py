@@ -15,6 +15,7 @@ and their scale kept the head from reading it.
 
     tools/head_retrain.py --model M --data CACHE/synthrooms/train/synthrooms.json --out DIR
         [--variant raw|rms|blind] [--steps 1000] [--threads N] [--config config/train_frozen.yaml]
+    tools/head_retrain.py compare DIR [DIR ...] [--plot curves.png] [--window 50]
 
 The run folder holds the trainer's usual ``log.jsonl`` (``loss_ori``, ``loss_dis``, ``loss_size`` per
 step), so :func:`perspectivenet_core.engine.curves.read_log` reads it; ``summary.json`` gives the
@@ -69,7 +70,51 @@ def prepare_head_only(model: nn.Module, variant: str, seed: int) -> list[str]:
     return trainable
 
 
+def compare(runs: list[Path], out: Path | None, window: int = 50) -> str:
+    """Markdown table of each run's 3D losses per ``window`` steps (and a plot of loss_ori into ``out``)."""
+    from perspectivenet_core.engine.curves import read_log
+
+    logs = {run.name: read_log(run / "log.jsonl")[0] for run in runs}
+    steps = min(len(records) for records in logs.values())
+    rows = ["| steps | " + " | ".join(f"{name} loss_ori" for name in logs) + " |", "|---|" + "---|" * len(logs)]
+    means: dict[str, list[float]] = {name: [] for name in logs}
+    ends = list(range(window, steps + 1, window))
+    for end in ends:
+        cells = []
+        for name, records in logs.items():
+            value = sum(r["loss_ori"] for r in records[end - window:end]) / window
+            means[name].append(value)
+            cells.append(f"{value:.3f}")
+        rows.append(f"| {end - window + 1}–{end} | " + " | ".join(cells) + " |")
+    if out is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for name, values in means.items():
+            ax.plot(ends, values, label=name)
+        ax.set_xlabel("step (only the 3D head trains)")
+        ax.set_ylabel(f"orientation loss (mean of {window} steps)")
+        ax.legend()
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out, dpi=100)
+        plt.close(fig)
+    return "\n".join(rows) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["compare"]:  # tools/head_retrain.py compare RUN_DIR... [--plot OUT.png]
+        c = argparse.ArgumentParser(prog="head_retrain.py compare")
+        c.add_argument("runs", nargs="+", type=Path)
+        c.add_argument("--plot", type=Path, default=None)
+        c.add_argument("--window", type=int, default=50)
+        opts = c.parse_args(argv[1:])
+        print(compare(opts.runs, opts.plot, opts.window))
+        return 0
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--model", type=Path, required=True, help="the trained checkpoint whose features are used")
     p.add_argument("--data", type=Path, required=True, help="training set (Omni3D JSON)")
