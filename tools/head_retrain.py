@@ -70,35 +70,35 @@ def prepare_head_only(model: nn.Module, variant: str, seed: int) -> list[str]:
     return trainable
 
 
-def compare(runs: list[Path], out: Path | None, window: int = 50) -> str:
-    """Markdown table of each run's 3D losses per ``window`` steps (and a plot of loss_ori into ``out``)."""
+def compare(runs: list[Path], out: Path | None, window: int = 50, keys: tuple[str, ...] = ("loss_ori", "loss_dis")
+            ) -> str:
+    """Markdown table of each run's ``keys`` per ``window`` steps (and a plot of them into ``out``)."""
     from perspectivenet_core.engine.curves import read_log
 
     logs = {run.name: read_log(run / "log.jsonl")[0] for run in runs}
     steps = min(len(records) for records in logs.values())
-    rows = ["| steps | " + " | ".join(f"{name} loss_ori" for name in logs) + " |", "|---|" + "---|" * len(logs)]
-    means: dict[str, list[float]] = {name: [] for name in logs}
     ends = list(range(window, steps + 1, window))
-    for end in ends:
-        cells = []
-        for name, records in logs.items():
-            value = sum(r["loss_ori"] for r in records[end - window:end]) / window
-            means[name].append(value)
-            cells.append(f"{value:.3f}")
-        rows.append(f"| {end - window + 1}–{end} | " + " | ".join(cells) + " |")
+    means = {(key, name): [sum(r[key] for r in records[end - window:end]) / window for end in ends]
+             for key in keys for name, records in logs.items()}
+    columns = [(key, name) for key in keys for name in logs]
+    rows = ["| steps | " + " | ".join(f"{name} {key}" for key, name in columns) + " |",
+            "|---|" + "---|" * len(columns)]
+    for i, end in enumerate(ends):
+        rows.append(f"| {end - window + 1}–{end} | " + " | ".join(f"{means[c][i]:.3f}" for c in columns) + " |")
     if out is not None:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        fig, ax = plt.subplots(figsize=(7, 4))
-        for name, values in means.items():
-            ax.plot(ends, values, label=name)
-        ax.set_xlabel("step (only the 3D head trains)")
-        ax.set_ylabel(f"orientation loss (mean of {window} steps)")
-        ax.legend()
-        ax.grid(alpha=0.3)
+        fig, axes = plt.subplots(1, len(keys), figsize=(5 * len(keys), 3.6), squeeze=False)
+        for ax, key in zip(axes[0], keys):
+            for name in logs:
+                ax.plot(ends, means[(key, name)], label=name)
+            ax.set_xlabel("step (only the 3D head trains)")
+            ax.set_title(f"{key} (mean of {window} steps)")
+            ax.grid(alpha=0.3)
+            ax.legend()
         fig.tight_layout()
         fig.savefig(out, dpi=100)
         plt.close(fig)
