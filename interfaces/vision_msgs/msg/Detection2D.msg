@@ -1,0 +1,7 @@
+# Mirrors the interface of vision_msgs 4.1.1 (ROS 2 Jazzy release): same fields, same order, same type hash.
+# One 2D detection: class hypotheses, the 2D box, and an optional tracking id (may be empty).
+
+std_msgs/Header header
+vision_msgs/ObjectHypothesisWithPose[] results
+vision_msgs/BoundingBox2D bbox
+string id
