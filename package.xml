@@ -44,6 +44,8 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-shapely</test_depend>
   <test_depend>mcap-ros2-support</test_depend>
+  <!-- The vision_msgs types (test/ros/test_vision_msgs.py); the venv route builds them from interfaces/vision_msgs. -->
+  <test_depend>vision_msgs</test_depend>
   <!-- No rosdep key exists for pycocotools or efficientnet-lite-pytorch: requirements-test-jazzy.txt. -->
 
   <export>
