@@ -25,18 +25,21 @@ from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, Imu
+from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 from diagnostic_msgs.msg import DiagnosticArray
 
-from perspectivenet_core.data.bag_messages import BadInputError, camera_from_info, stamp_ns
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from perspectivenet_core.data.bag_messages import BadInputError, stamp_ns
+
+from . import detection_msgs
 from . import params as parameters
 from .diagnostics import DetectorStats, diagnostic_array
-from .inputs import CAMERA_INFO_KEEP, IMU_KEEP, LatestFrame, StampedBuffer, input_qos, inputs_ready, paired_inputs
+from .frame_processor import FrameProcessor
+from .inputs import LatestFrame, input_qos
 from .model import (apply_settings, check_class_filter, check_gravity_source, load_predictor, model_label, ready_line,
                     resolve_device)
-from .pipeline import decode, detect, frame_outputs, prepare_rgb
-from .rectify import Rectifier
 
 NODE_NAME = "perspectivenet"
 #: /diagnostics hardware_id: the machine the node runs on (the device is a value of its own).
@@ -46,6 +49,8 @@ HARDWARE_ID = socket.gethostname()
 INPUT_GRACE_S = 0.25
 #: Output QoS: reliable, so a replay waiting for each frame's markers receives every one.
 OUTPUT_DEPTH = 5
+#: ``~/label_info``: latched (transient local, depth 1), as vision_msgs' LabelInfo convention asks.
+LABEL_INFO_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _POLL_S = 0.1
 
 
@@ -69,12 +74,10 @@ class DetectorCore:
         self.stats = DetectorStats()
         self._lock = threading.Lock()  # predictor settings vs. inference
         self._inputs = threading.Condition()  # the CameraInfo / Imu buffers
-        self._cameras = StampedBuffer(CAMERA_INFO_KEEP)  # CameraModel, or the BadInputError of a bad CameraInfo
-        self._imus = StampedBuffer(IMU_KEEP)
+        self.frames = FrameProcessor()  # pairing buffers (guarded by _inputs), undistortion, every output
         self._imu_subscription = None
         self.camera_infos_received = 0
         self.imus_received = 0
-        self._rectifier = Rectifier()
         self._slot = LatestFrame()
         self._inference_thread = inference_thread
         self._worker: threading.Thread | None = None
@@ -84,6 +87,8 @@ class DetectorCore:
         self._subscriptions: list = []
         self._publishers: list = []
         self.markers_pub = self.overlay_pub = self.diagnostics_pub = None
+        self.detections_pub = self.detections_2d_pub = self.label_info_pub = None
+        self._label_info_sent: tuple | None = None
         self._timer = None
         self._last_warning: dict[str, float] = {}
         self._waiting_since: float | None = None
@@ -107,17 +112,41 @@ class DetectorCore:
         if self._owns_predictor:
             self.predictor = None
         self._loaded = False
-        self._rectifier = Rectifier()
+        self.frames.reset()
 
     # --- outputs -----------------------------------------------------------------------
     def open_outputs(self, create_publisher=None) -> None:
-        """Create ``~/markers``, ``~/overlay``, ``/diagnostics`` (with ``create_publisher``) and the timer."""
+        """Create ``~/markers``, ``~/overlay``, the vision_msgs outputs, ``/diagnostics`` and the timer.
+
+        ``~/detections`` (Detection3DArray), ``~/detections_2d`` (Detection2DArray) and the latched
+        ``~/label_info`` exist where vision_msgs is importable; otherwise the node says once why not.
+        """
         create = create_publisher or self.node.create_publisher
         self.markers_pub = create(MarkerArray, "~/markers", OUTPUT_DEPTH)
         self.overlay_pub = create(Image, "~/overlay", OUTPUT_DEPTH)
         self.diagnostics_pub = create(DiagnosticArray, "/diagnostics", OUTPUT_DEPTH)
         self._publishers = [self.markers_pub, self.overlay_pub, self.diagnostics_pub]
+        if detection_msgs.UNAVAILABLE is None:
+            self.detections_pub = create(detection_msgs.Detection3DArray, "~/detections", OUTPUT_DEPTH)
+            self.detections_2d_pub = create(detection_msgs.Detection2DArray, "~/detections_2d", OUTPUT_DEPTH)
+            self.label_info_pub = create(detection_msgs.LabelInfo, "~/label_info", LABEL_INFO_QOS)
+            self._publishers += [self.detections_pub, self.detections_2d_pub, self.label_info_pub]
+        else:
+            self.node.get_logger().warning(f"~/detections, ~/detections_2d and ~/label_info are off: "
+                                           f"{detection_msgs.UNAVAILABLE}; markers and overlay are published")
         self._timer = self.node.create_timer(self.params.diagnostics_period_s, self.publish_diagnostics)
+
+    def publish_label_info(self) -> None:
+        """(Re)publish ``~/label_info`` when the class map or the score threshold changed since the last one."""
+        if self.label_info_pub is None or self.predictor is None:
+            return
+        names = tuple(self.predictor.class_names)
+        key = (names, float(self.params.score_threshold))
+        if key == self._label_info_sent:
+            return
+        msg = detection_msgs.label_info(names, key[1], Header(stamp=self.node.get_clock().now().to_msg()))
+        self.label_info_pub.publish(msg)
+        self._label_info_sent = key
 
     def close_outputs(self, destroy_publisher=None) -> None:
         destroy = destroy_publisher or self.node.destroy_publisher
@@ -128,6 +157,7 @@ class DetectorCore:
             destroy(publisher)
         self._publishers = []
         self.markers_pub = self.overlay_pub = self.diagnostics_pub = None
+        self.detections_pub = self.detections_2d_pub = self.label_info_pub = None
 
     def publish_diagnostics(self) -> None:
         if self.diagnostics_pub is None:
@@ -160,6 +190,8 @@ class DetectorCore:
         self._stop.clear()
         self._slot.reopen()
         self._running.set()
+        self._label_info_sent = None  # (an activated lifecycle publisher: latched again from here)
+        self.publish_label_info()
         if self._inference_thread:
             self._worker = threading.Thread(target=self.serve, kwargs={"until_stopped": True},
                                             name="perspectivenet-worker", daemon=True)
@@ -210,18 +242,14 @@ class DetectorCore:
         self.stats.frame_received(self._slot.put((msg, time.monotonic())))
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
-        try:
-            camera = camera_from_info(msg)
-        except BadInputError as error:
-            camera = error
         with self._inputs:
-            self._cameras.add(stamp_ns(msg.header), camera)
+            self.frames.add_camera_info(msg)
             self.camera_infos_received += 1
             self._inputs.notify_all()
 
     def _on_imu(self, msg: Imu) -> None:
         with self._inputs:
-            self._imus.add(stamp_ns(msg.header), msg)
+            self.frames.add_imu(msg)
             self.imus_received += 1
             self._inputs.notify_all()
 
@@ -260,20 +288,20 @@ class DetectorCore:
     def _paired_inputs(self, stamp: int):
         """The CameraInfo and Imu nearest to ``stamp``, once newer ones arrived (or after INPUT_GRACE_S)."""
         def ready() -> bool:
-            return self._stop.is_set() or inputs_ready(stamp, self._cameras, self._imus, self.params)
+            return self._stop.is_set() or self.frames.ready(stamp, self.params)
 
         with self._inputs:
             self._inputs.wait_for(ready, INPUT_GRACE_S)
-            return paired_inputs(stamp, self._cameras, self._imus, self.params)
+            return self.frames.pair(stamp, self.params)
 
     def _process(self, msg, received: float) -> None:
         params = self.params
         cpu_start = time.thread_time()
         notes: list[str] = []
         try:
-            rgb = decode(msg, max_side=params.max_image_side, notes=notes)
+            rgb = self.frames.decode(msg, params, notes)
             camera, imu = self._paired_inputs(stamp_ns(msg.header))
-            frame = prepare_rgb(rgb, camera, imu, params, self._rectifier, stamp_ns(msg.header))
+            frame = self.frames.prepare_rgb(rgb, camera, imu, params, stamp_ns(msg.header))
         except BadInputError as error:
             if error.kind == "damaged_compressed":
                 self.stats.frame_damaged()
@@ -287,28 +315,32 @@ class DetectorCore:
         if camera.frame_id and camera.frame_id != msg.header.frame_id:
             self._log("frame_id_mismatch", f"CameraInfo frame_id {camera.frame_id!r} differs from the image's "
                       f"{msg.header.frame_id!r}; the detections are published in the image's frame")
-        start, cpu_before = time.perf_counter(), time.thread_time()
+        overlay = params.overlay == "on" or (
+            params.overlay == "auto" and self.overlay_pub.get_subscription_count() > 0)
+        timings: dict[str, float] = {}
         try:
             with self._lock:
-                detections, non_finite = detect(self.predictor, frame, params)
+                outputs = self.frames.run(self.predictor, frame, msg.header, params, overlay=overlay,
+                                          timings=timings)
         except BadInputError as error:
             self._skip(error.kind, str(error))
             return
+        non_finite = outputs.non_finite
         if non_finite:
             self.stats.detections_dropped_non_finite(non_finite)
             self._log("non_finite", f"{non_finite} detection(s) with a non-finite box or point dropped, not "
                       f"published (K {camera.K.tolist()}; {self.stats.snapshot()['detections_non_finite']} so far)")
-        inference_s, inference_cpu_s = time.perf_counter() - start, time.thread_time() - cpu_before
-        overlay = params.overlay == "on" or (
-            params.overlay == "auto" and self.overlay_pub.get_subscription_count() > 0)
-        markers, image = frame_outputs(detections, frame, msg.header, overlay=overlay)
-        self.markers_pub.publish(markers)
-        if image is not None:
-            self.overlay_pub.publish(image)
+        inference_s, inference_cpu_s = timings["inference_s"], timings["inference_cpu_s"]
+        self.markers_pub.publish(outputs.markers)
+        if outputs.overlay is not None:
+            self.overlay_pub.publish(outputs.overlay)
+        if self.detections_pub is not None and outputs.detections is not None:
+            self.detections_pub.publish(outputs.detections)
+            self.detections_2d_pub.publish(outputs.detections_2d)
         stamp = msg.header.stamp
         latency_s = self.node.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
         glue_cpu_s = time.thread_time() - cpu_start - inference_cpu_s  # this thread's CPU outside predict
-        self.stats.frame_done(inference_s, time.monotonic() - received, latency_s, len(detections), overlay,
+        self.stats.frame_done(inference_s, time.monotonic() - received, latency_s, outputs.count, overlay,
                               stamp_ns(msg.header), glue_cpu_s)
 
     def _skip(self, kind: str, text: str) -> None:
@@ -380,6 +412,7 @@ class DetectorCore:
         if self.predictor is not None:
             with self._lock:
                 apply_settings(self.predictor, self.params)
+            self.publish_label_info()  # the score threshold may have changed
 
 
 class DetectorNode(Node):

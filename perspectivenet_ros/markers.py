@@ -108,7 +108,13 @@ class MarkerDetections:
 def detections_from_markers(markers, K: np.ndarray, width: int, height: int,
                             pitch: float = 0.0, roll: float = 0.0) -> MarkerDetections:
     """:class:`MarkerDetections` of a MarkerArray's CUBEs; ``pitch``/``roll`` used when it has none."""
-    boxes, names, scores, cube_pitch, cube_roll = boxes_from_markers(markers)
+    return rebuilt_detections(*boxes_from_markers(markers), K, width, height, pitch, roll)
+
+
+def rebuilt_detections(boxes: np.ndarray, names: list[str], scores: np.ndarray, cube_pitch: float | None,
+                       cube_roll: float | None, K: np.ndarray, width: int, height: int,
+                       pitch: float = 0.0, roll: float = 0.0) -> MarkerDetections:
+    """:class:`MarkerDetections` of rebuilt boxes in L (their camera's pitch/roll, else ``pitch``/``roll``)."""
     if cube_pitch is not None:
         pitch, roll = cube_pitch, cube_roll
     points = perspective_points(boxes, np.asarray(K, dtype=np.float64), pitch, roll)  # (N, 9, 2), N may be 0

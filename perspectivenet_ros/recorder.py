@@ -15,17 +15,18 @@ from pathlib import Path
 
 from rclpy.serialization import serialize_message
 
-from perspectivenet_core.data.bag import TOPIC_MARKERS, BagError, iter_messages, open_typestore, read_bag
+from perspectivenet_core.data.bag import TOPIC_MARKERS, BagError, iter_messages, offered_qos, open_typestore, read_bag
 from perspectivenet_core.data.bag_messages import stamp_ns
 
-from .markers import detections_from_markers
+from .detection_msgs import boxes_from_detections
+from .markers import boxes_from_markers, rebuilt_detections
 
 #: Names of the evaluation outputs written beside the output bag.
 EVAL_SUFFIX = "_eval"
 
 
-def output_qos(depth: int):
-    """The rosbags ``Qos`` of the node's outputs: reliable, volatile, keep last ``depth``.
+def output_qos(depth: int, *, latched: bool = False):
+    """The rosbags ``Qos`` of the node's outputs: reliable, volatile (``latched``: transient local), keep last ``depth``.
 
     Otherwise rmw's defaults: infinite deadline, lifespan and lease; automatic liveliness.
     """
@@ -33,7 +34,7 @@ def output_qos(depth: int):
 
     infinite = QosTime(sec=9223372036, nsec=854775807)  # RMW_DURATION_INFINITE, as rosbag2 writes it
     return Qos(history=QosHistory.KEEP_LAST, depth=depth, reliability=QosReliability.RELIABLE,
-               durability=QosDurability.VOLATILE, deadline=infinite, lifespan=infinite,
+               durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE, deadline=infinite, lifespan=infinite,
                liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=infinite,
                avoid_ros_namespace_conventions=False)
 
@@ -57,6 +58,10 @@ class BagRecorder:
         if self.path.exists():
             raise BagError(f"{self.path}: output bag exists already; remove it or choose another --out")
         self._typestore = open_typestore()
+        from . import detection_msgs
+
+        if detection_msgs.UNAVAILABLE is None:
+            detection_msgs.register_types(self._typestore)  # the node's vision_msgs outputs
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         try:
             self._writer.open()
@@ -103,10 +108,13 @@ class BagRecorder:
 
 
 def evaluate_bag(path: str | Path, markers_topic: str, out_dir: str | Path | None = None, *,
-                 plots: bool = True) -> tuple[dict, dict[str, Path]]:
-    """Evaluate ``markers_topic``'s CUBEs against ``/ground_truth/markers`` of the same bag.
+                 plots: bool = True, detections_topic: str | None = None) -> tuple[dict, dict[str, Path]]:
+    """Evaluate a bag's detections against ``/ground_truth/markers`` of the same bag.
 
-    Frames are the bag's images (read_bag); detections are matched to them by header stamp.
+    The detections are ``detections_topic``'s Detection3DArrays when the bag has that topic (the
+    node's ``~/detections``), else ``markers_topic``'s CUBEs (bags recorded before the node
+    published vision_msgs); both give the same boxes. Frames are the bag's images (read_bag);
+    detections are matched to them by header stamp.
 
     Returns:
         (report dict, {name: path} of the files written into ``out_dir``, default
@@ -123,17 +131,22 @@ def evaluate_bag(path: str | Path, markers_topic: str, out_dir: str | Path | Non
     if not any(rec.objects for rec in records):
         raise BagError(f"{path}: no ground truth on {TOPIC_MARKERS} to evaluate against")
     by_stamp = {rec.stamp_ns: rec for rec in records}
+    topic = detections_topic if detections_topic is not None and detections_topic in offered_qos(path) \
+        else markers_topic
     predictions = {}
-    for _, _, _, msg in iter_messages(path, [markers_topic], required=True):
-        if not msg.markers:
-            continue
-        stamp = stamp_ns(msg.markers[0].header)
+    for _, _, _, msg in iter_messages(path, [topic], required=True):
+        if topic == markers_topic:
+            if not msg.markers:
+                continue
+            stamp, found = stamp_ns(msg.markers[0].header), boxes_from_markers(msg)
+        else:
+            stamp, found = stamp_ns(msg.header), boxes_from_detections(msg)
         rec = by_stamp.get(stamp)
         if rec is None:
-            raise BagError(f"{path}: {markers_topic} message stamped {stamp} ns matches no image")
-        predictions[rec.image_id] = detections_from_markers(msg, rec.K, rec.width, rec.height, rec.pitch, rec.roll)
+            raise BagError(f"{path}: {topic} message stamped {stamp} ns matches no image")
+        predictions[rec.image_id] = rebuilt_detections(*found, rec.K, rec.width, rec.height, rec.pitch, rec.roll)
     report = evaluate(records, predictions)
     report.setdefault("replay", {}).update(frames=len(records), frames_with_detections=len(predictions),
-                                           markers_topic=markers_topic)
+                                           markers_topic=markers_topic, detections_topic=topic)
     out = Path(out_dir) if out_dir is not None else path.with_name(path.name + EVAL_SUFFIX)
     return report, write_report(report, out, plots=plots)

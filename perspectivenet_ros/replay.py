@@ -34,7 +34,8 @@ from perspectivenet_core.data.bag import (TYPE_COMPRESSED, TYPE_IMAGE, TYPE_IMU,
 from .params import DetectorParams, ParameterError, check
 from .detector_node import OUTPUT_DEPTH
 from .recorder import BagRecorder, evaluate_bag, output_qos
-from .runners import MARKERS_TOPIC, OVERLAY_TOPIC, DirectRunner, NodeRunner
+from .runners import (DETECTIONS_2D_TOPIC, DETECTIONS_TOPIC, LABEL_INFO_TOPIC, MARKERS_TOPIC, OVERLAY_TOPIC,
+                      DirectRunner, NodeRunner)
 
 EXIT_ERROR, EXIT_INTERRUPTED = 2, 130
 
@@ -173,8 +174,9 @@ def replay(path: Path, out: Path, options: ReplayOptions = ReplayOptions(), pred
     with BagRecorder(out) as recorder:
         for topic, profiles in offered_qos(path).items():  # the input topics keep what their bag recorded
             recorder.offer(topic, profiles)
-        for topic in (MARKERS_TOPIC, OVERLAY_TOPIC):  # what the node offers
+        for topic in (MARKERS_TOPIC, OVERLAY_TOPIC, DETECTIONS_TOPIC, DETECTIONS_2D_TOPIC):  # what the node offers
             recorder.offer(topic, [output_qos(OUTPUT_DEPTH)])
+        recorder.offer(LABEL_INFO_TOPIC, [output_qos(1, latched=True)])
         runner_cls = NodeRunner if options.through == "node" else DirectRunner
         progress = Progress(topics.images, f"replay ({options.through})")
         pace = None if options.fast else (options.rate or 1.0)
@@ -297,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_ERROR
     if args.eval:
         try:
-            report, files = evaluate_bag(out, MARKERS_TOPIC)
+            report, files = evaluate_bag(out, MARKERS_TOPIC, detections_topic=DETECTIONS_TOPIC)
         except BagError as error:
             print(f"perspectivenet-replay: error: --eval: {error}", file=sys.stderr)
             return EXIT_ERROR

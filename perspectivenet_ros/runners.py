@@ -1,8 +1,10 @@
 """The two ways the replay tool gets detections for a bag's frames: the live node, or direct calls.
 
 Both take the bag's messages one at a time (``feed(topic, msgtype, time_ns, raw_cdr)``),
-write ``/perspectivenet/markers`` (and ``/overlay``) into the recorder at the image's bag
-time, and return the number of detections of each image answered (None otherwise).
+write ``/perspectivenet/markers`` (and ``/overlay``, and where vision_msgs is importable
+``/perspectivenet/detections`` and ``/detections_2d``) into the recorder at the image's bag
+time, and return the number of detections of each image answered (None otherwise). The direct
+runner calls the node's own per-frame steps (:class:`.frame_processor.FrameProcessor`).
 """
 from __future__ import annotations
 
@@ -23,16 +25,17 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from perspectivenet_core.data.bag import TYPE_MARKERS, open_typestore
-from perspectivenet_core.data.bag_messages import BadInputError, camera_from_info, stamp_ns
+from perspectivenet_core.data.bag_messages import BadInputError, stamp_ns
 from perspectivenet_core.data.markers import count_detections
 
+from . import detection_msgs
 from .dds import use_large_frame_profile
-from .inputs import CAMERA_INFO_KEEP, IMU_KEEP, StampedBuffer, paired_inputs
+from .frame_processor import FrameProcessor
 from .params import DetectorParams
-from .pipeline import detect, frame_outputs, prepare_frame
-from .rectify import Rectifier
 
 MARKERS_TOPIC, OVERLAY_TOPIC = "/perspectivenet/markers", "/perspectivenet/overlay"
+DETECTIONS_TOPIC, DETECTIONS_2D_TOPIC = "/perspectivenet/detections", "/perspectivenet/detections_2d"
+LABEL_INFO_TOPIC = "/perspectivenet/label_info"
 MSG_TYPES = {"sensor_msgs/msg/Image": Image, "sensor_msgs/msg/CompressedImage": CompressedImage,
              "sensor_msgs/msg/CameraInfo": CameraInfo, "sensor_msgs/msg/Imu": Imu}
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -55,10 +58,10 @@ class DirectRunner:
     def __init__(self, predictor, params: DetectorParams, topics, recorder, **_) -> None:
         self.predictor, self.params, self.topics, self.recorder = predictor, params, topics, recorder
         self._typestore = open_typestore()
-        self._cameras, self._imus = StampedBuffer(CAMERA_INFO_KEEP), StampedBuffer(IMU_KEEP)
-        self._rectifier = Rectifier()
+        self.frames = FrameProcessor()
         self.skipped: dict[str, int] = {}
         self.non_finite = 0  # detections dropped for a non-finite number
+        self.sent = 0  # images fed
 
     def __enter__(self) -> DirectRunner:
         return self
@@ -71,29 +74,30 @@ class DirectRunner:
             return None
         msg = self._typestore.deserialize_cdr(raw, msgtype)
         if topic == self.topics.camera_info:
-            try:
-                camera = camera_from_info(msg)
-            except BadInputError as error:
-                camera = error
-            self._cameras.add(stamp_ns(msg.header), camera)
+            self.frames.add_camera_info(msg)
             return None
         if topic == self.topics.imu:
-            self._imus.add(stamp_ns(msg.header), msg)
+            self.frames.add_imu(msg)
             return None
-        try:  # the node's steps: pairing by stamp, preparation, inference
-            camera, imu = paired_inputs(stamp_ns(msg.header), self._cameras, self._imus, self.params)
-            frame = prepare_frame(msg, camera, imu, self.params, self._rectifier)
-            detections, non_finite = detect(self.predictor, frame, self.params)  # the node's own step
+        if not self.sent and self.frames.structured:
+            self.recorder.write(LABEL_INFO_TOPIC, detection_msgs.label_info(
+                self.predictor.class_names, self.params.score_threshold, _rclpy_header(msg.header)), time_ns)
+        self.sent += 1
+        try:  # the node's steps: pairing by stamp, preparation, inference, every output
+            frame, _ = self.frames.prepare(msg, self.params)
+            out = self.frames.run(self.predictor, frame, _rclpy_header(msg.header), self.params,
+                                  overlay=self.params.overlay == "on")
         except BadInputError as error:
             self.skipped[error.kind] = self.skipped.get(error.kind, 0) + 1
             return None
-        self.non_finite += non_finite
-        header = _rclpy_header(msg.header)
-        markers, image = frame_outputs(detections, frame, header, overlay=self.params.overlay == "on")
-        self.recorder.write_raw(MARKERS_TOPIC, TYPE_MARKERS, time_ns, markers)
-        if image is not None:
-            self.recorder.write(OVERLAY_TOPIC, image, time_ns)
-        return len(detections)
+        self.non_finite += out.non_finite
+        self.recorder.write_raw(MARKERS_TOPIC, TYPE_MARKERS, time_ns, out.markers)
+        if out.overlay is not None:
+            self.recorder.write(OVERLAY_TOPIC, out.overlay, time_ns)
+        if out.detections is not None:
+            self.recorder.write(DETECTIONS_TOPIC, out.detections, time_ns)
+            self.recorder.write(DETECTIONS_2D_TOPIC, out.detections_2d, time_ns)
+        return out.count
 
     def finish(self) -> dict:
         summary = {"frames_skipped": dict(self.skipped)}
@@ -126,6 +130,11 @@ class NodeRunner:
         self._log_time: dict[int, int] = {}  # image stamp → its bag time
         self._answers: dict[int, int] = {}  # image stamp → detections, once its outputs are recorded
         self._overlays: set[int] = set()
+        self._detections: set[int] = set()  # image stamps whose Detection3DArray was recorded
+        self._first_image_ns: int | None = None  # bag time of the first image fed
+        self._label_info = None  # the latched LabelInfo, until the first image gives it a bag time
+        #: The node publishes vision_msgs (and the replay records them) where vision_msgs is importable.
+        self.structured = detection_msgs.UNAVAILABLE is None
         self._cond = threading.Condition()
         self.timeouts = 0
         self.sent = 0
@@ -159,6 +168,15 @@ class NodeRunner:
                     self._publishers[topic] = self.player.create_publisher(MSG_TYPES[msgtype], topic, RELIABLE)
             self.player.create_subscription(MarkerArray, self.own_topic("markers"), self._on_markers, RELIABLE)
             self.player.create_subscription(Image, self.own_topic("overlay"), self._on_overlay, RELIABLE)
+            if self.structured:
+                from .detector_node import LABEL_INFO_QOS
+
+                for name, cls, topic in (("detections", detection_msgs.Detection3DArray, DETECTIONS_TOPIC),
+                                         ("detections_2d", detection_msgs.Detection2DArray, DETECTIONS_2D_TOPIC)):
+                    self.player.create_subscription(cls, self.own_topic(name),
+                                                    lambda msg, topic=topic: self._on_detections(topic, msg), RELIABLE)
+                self.player.create_subscription(detection_msgs.LabelInfo, self.own_topic("label_info"),
+                                                self._on_label_info, LABEL_INFO_QOS)
             self.executor.add_node(self.node)
             self.executor.add_node(self.player)
             self._thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -211,8 +229,25 @@ class NodeRunner:
             self._overlays.add(stamp)
             self._cond.notify_all()
 
+    def _on_detections(self, topic: str, msg) -> None:
+        stamp = stamp_ns(msg.header)
+        self.recorder.write(topic, msg, self._log_time.get(stamp, stamp))
+        if topic == DETECTIONS_TOPIC:
+            with self._cond:
+                self._detections.add(stamp)
+                self._cond.notify_all()
+
+    def _on_label_info(self, msg) -> None:
+        """Record the latched class map at the first image's bag time (held until that image is fed)."""
+        with self._cond:
+            if self._first_image_ns is None:
+                self._label_info = msg
+                return
+        self.recorder.write(LABEL_INFO_TOPIC, msg, self._first_image_ns)
+
     def _answered(self, stamp: int) -> bool:
-        return stamp in self._answers and (self.params.overlay != "on" or stamp in self._overlays)
+        return stamp in self._answers and (self.params.overlay != "on" or stamp in self._overlays) and (
+            not self.structured or stamp in self._detections)
 
     def feed(self, topic: str, msgtype: str, time_ns: int, raw: bytes) -> int | None:
         publisher = self._publishers.get(topic)
@@ -223,6 +258,12 @@ class NodeRunner:
             return None
         stamp = stamp_ns(open_typestore().deserialize_cdr(raw, msgtype).header)
         self._log_time[stamp] = time_ns
+        with self._cond:
+            pending, self._label_info = self._label_info, None
+            if self._first_image_ns is None:
+                self._first_image_ns = time_ns
+        if pending is not None:
+            self.recorder.write(LABEL_INFO_TOPIC, pending, time_ns)
         skips_before = self._skips()
         publisher.publish(raw)
         self.sent += 1

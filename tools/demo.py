@@ -148,7 +148,7 @@ def run_sample(out: Path, *, bag: Path = SAMPLE_BAG, frames: int | None = None, 
     print(f"[demo] replaying {bag} through the {through} with {model or 'the shipped default model'}", flush=True)
     replayed = _replay(bag, out / "bag", through=through, model=model, score_threshold=score_threshold)
     print(f"[demo] evaluating {out / 'bag'} against /ground_truth/markers", flush=True)
-    report, files = evaluate_bag(out / "bag", replay_tool.MARKERS_TOPIC)
+    report, files = evaluate_bag(out / "bag", replay_tool.MARKERS_TOPIC, detections_topic=replay_tool.DETECTIONS_TOPIC)
     summary = summarize(replayed, report)
     summary.update({"input": str(bag), "model": model or "default",
                     "model_path": str(model or default_checkpoint_path()),
