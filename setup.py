@@ -37,6 +37,9 @@ setup(
         (f"share/{PACKAGE_NAME}", ["package.xml"]),
         (f"share/{PACKAGE_NAME}/config", sorted(glob("config/*.yaml")) + [f"{PACKAGE_NAME}/fastdds_large_frames.xml"]),
         (f"share/{PACKAGE_NAME}/launch", sorted(glob("launch/*.launch.py"))),
+        # Ready-made views: rviz2 -d .../rviz/detector.rviz; Foxglove: Layouts > Import from file.
+        (f"share/{PACKAGE_NAME}/rviz", sorted(glob("rviz/*.rviz"))),
+        (f"share/{PACKAGE_NAME}/foxglove", sorted(glob("foxglove/*.json"))),
     ],
     install_requires=["setuptools"],
     # The libraries themselves come from requirements*.txt (pinned) or rosdep (package.xml); the extras
