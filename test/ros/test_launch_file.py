@@ -20,6 +20,10 @@ def _calls(tree: ast.Module, name: str) -> list[ast.Call]:
     return [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", None) == name]
 
 
+def _keyword(call: ast.Call, name: str) -> ast.expr | None:
+    return next((kw.value for kw in call.keywords if kw.arg == name), None)
+
+
 def _constants(node: ast.AST) -> list:
     return [n.value for n in ast.walk(node) if isinstance(n, ast.Constant)]
 
@@ -32,12 +36,11 @@ def test_the_launch_file_declares_its_arguments_and_both_nodes():
                                               ("imu", "/imu/data"))  # docs/design.md's topics
     declared = {c.args[0].value for c in _calls(tree, "DeclareLaunchArgument") if c.args and
                 isinstance(c.args[0], ast.Constant)}
-    assert declared == {"params_file", "namespace", "lifecycle", "dds_profile"}  # + one per input, in a loop
-    executables = {kw.value.value for c in _calls(tree, "Node") + _calls(tree, "LifecycleNode")
-                   for kw in c.keywords if kw.arg == "executable"}
-    assert executables == {"detector", "detector_lifecycle"}
-    conditions = {kw.value.func.id for c in _calls(tree, "Node") + _calls(tree, "LifecycleNode")
-                  for kw in c.keywords if kw.arg == "condition"}
+    assert declared == {"params_file", "namespace", "lifecycle", "rviz", "dds_profile"}  # + one per input, in a loop
+    detectors = [c for c in _calls(tree, "Node") + _calls(tree, "LifecycleNode") if _keyword(c, "package") is None]
+    executables = {_keyword(c, "executable").value for c in detectors}
+    assert executables == {"detector", "detector_lifecycle"}  # package=PACKAGE, through **common
+    conditions = {_keyword(c, "condition").func.id for c in detectors}
     assert conditions == {"IfCondition", "UnlessCondition"}  # exactly one of the two starts
     assert "detector.yaml" in _constants(tree) and "perspectivenet" in _constants(tree)
     # compressed:=true subscribes image/compressed: remapped beside the image topic, as image_transport names it
@@ -53,6 +56,31 @@ def test_the_launch_file_declares_its_arguments_and_both_nodes():
     body = next(n for n in ast.walk(tree) if isinstance(n, ast.Return)).value.args[0].elts
     kinds = [getattr(getattr(e, "func", None), "id", None) for e in body]
     assert kinds.index("SetEnvironmentVariable") < kinds.index("Node")
+
+
+def test_rviz_true_also_starts_rviz2_with_the_installed_view():
+    tree = _tree()
+    rviz = [c for c in _calls(tree, "Node") if isinstance(_keyword(c, "package"), ast.Constant)
+            and _keyword(c, "package").value == "rviz2"]
+    assert len(rviz) == 1, "one rviz2 Node"
+    assert _keyword(rviz[0], "executable").value == "rviz2"
+    condition = _keyword(rviz[0], "condition")  # IfCondition(LaunchConfiguration("rviz")): only with rviz:=true
+    assert condition.func.id == "IfCondition" and condition.args[0].func.id == "LaunchConfiguration"
+    assert condition.args[0].args[0].value == "rviz"
+    default = next(c for c in _calls(tree, "DeclareLaunchArgument")
+                   if isinstance(c.args[0], ast.Constant) and c.args[0].value == "rviz")
+    assert _keyword(default, "default_value").value == "false"  # RViz2 is optional: off unless asked for
+    arguments = _keyword(rviz[0], "arguments")
+    assert arguments.elts[0].value == "-d"
+    path = arguments.elts[1]  # PathJoinSubstitution([FindPackageShare(PACKAGE), "rviz", "detector.rviz"])
+    assert path.func.id == "PathJoinSubstitution"
+    share, *parts = path.args[0].elts
+    assert share.func.id == "FindPackageShare" and share.args[0].id == "PACKAGE"
+    assert "/".join(p.value for p in parts) == "rviz/detector.rviz"
+    assert (LAUNCH.parents[1] / "rviz" / "detector.rviz").is_file()
+    assert "rviz2" in (ast.get_docstring(tree) or "")  # the docstring says rviz:=true needs rviz2 installed
+    manifest = (LAUNCH.parents[1] / "package.xml").read_text()
+    assert "<exec_depend>rviz2</exec_depend>" not in manifest  # optional, never a dependency
 
 
 def test_the_console_scripts_the_launch_file_starts_exist():
