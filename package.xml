@@ -20,6 +20,8 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
+  <!-- ~/detections, ~/detections_2d, ~/label_info (ros-jazzy-vision-msgs; make venv builds it where missing) -->
+  <exec_depend>vision_msgs</exec_depend>
 
   <!-- Run time (the node, the replay, the evaluation, training): Python libraries with system rosdep keys. -->
   <exec_depend>python3-torch</exec_depend>
@@ -44,8 +46,6 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-shapely</test_depend>
   <test_depend>mcap-ros2-support</test_depend>
-  <!-- The vision_msgs types (test/ros/test_vision_msgs.py); the venv route builds them from interfaces/vision_msgs. -->
-  <test_depend>vision_msgs</test_depend>
   <!-- No rosdep key exists for pycocotools or efficientnet-lite-pytorch: requirements-test-jazzy.txt. -->
 
   <export>

@@ -37,8 +37,6 @@ else:
 DETECTIONS_TYPE = "vision_msgs/msg/Detection3DArray"
 DETECTIONS_2D_TYPE = "vision_msgs/msg/Detection2DArray"
 LABEL_INFO_TYPE = "vision_msgs/msg/LabelInfo"
-#: The checkout's interface definitions (used where no installed vision_msgs share folder is found).
-INTERFACES = Path(__file__).resolve().parents[1] / "interfaces" / "vision_msgs" / "msg"
 
 
 def _poses(detections) -> tuple[np.ndarray, np.ndarray]:
@@ -112,14 +110,32 @@ def boxes_from_detections(msg) -> tuple[np.ndarray, list[str], np.ndarray, float
 
 
 def definitions_folder() -> Path:
-    """The folder of vision_msgs' ``.msg`` files: the installed package's share folder, else the checkout's."""
+    """The installed vision_msgs' ``share/vision_msgs/msg`` (its ``.msg`` files).
+
+    From the ament index where ROS set one up, else beside the imported package, which rosidl installs
+    as ``<prefix>/lib/pythonX.Y/site-packages/vision_msgs`` next to ``<prefix>/share/vision_msgs``.
+
+    Raises:
+        FileNotFoundError: no such folder (vision_msgs not installed as a ROS package).
+    """
     try:
-        import vision_msgs
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
     except ImportError:
-        return INTERFACES
-    prefix = Path(vision_msgs.__file__).resolve().parents[4]  # <prefix>/lib/pythonX.Y/site-packages/vision_msgs
-    share = prefix / "share" / "vision_msgs" / "msg"
-    return share if share.is_dir() else INTERFACES
+        pass
+    else:
+        try:
+            return Path(get_package_share_directory("vision_msgs")) / "msg"
+        except (PackageNotFoundError, OSError, ValueError, LookupError):  # OSError: no AMENT_PREFIX_PATH
+            pass
+    import vision_msgs
+
+    for location in vision_msgs.__path__:
+        prefix = Path(location).parent.parent.parent.parent
+        folder = prefix / "share" / "vision_msgs" / "msg"
+        if folder.is_dir():
+            return folder
+    raise FileNotFoundError(f"vision_msgs' message definitions (share/vision_msgs/msg) not found beside "
+                            f"{list(vision_msgs.__path__)}")
 
 
 def register_types(typestore) -> None:

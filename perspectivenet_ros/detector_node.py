@@ -50,7 +50,8 @@ INPUT_GRACE_S = 0.25
 #: Output QoS: reliable, so a replay waiting for each frame's markers receives every one.
 OUTPUT_DEPTH = 5
 #: ``~/label_info``: latched (transient local, depth 1), as vision_msgs' LabelInfo convention asks.
-LABEL_INFO_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LABEL_INFO_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _POLL_S = 0.1
 
 

@@ -26,15 +26,16 @@ EVAL_SUFFIX = "_eval"
 
 
 def output_qos(depth: int, *, latched: bool = False):
-    """The rosbags ``Qos`` of the node's outputs: reliable, volatile (``latched``: transient local), keep last ``depth``.
+    """The rosbags ``Qos`` of the node's outputs: reliable, volatile (``latched``: transient local), keep last N.
 
     Otherwise rmw's defaults: infinite deadline, lifespan and lease; automatic liveliness.
     """
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     infinite = QosTime(sec=9223372036, nsec=854775807)  # RMW_DURATION_INFINITE, as rosbag2 writes it
+    durability = QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE
     return Qos(history=QosHistory.KEEP_LAST, depth=depth, reliability=QosReliability.RELIABLE,
-               durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE, deadline=infinite, lifespan=infinite,
+               durability=durability, deadline=infinite, lifespan=infinite,
                liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=infinite,
                avoid_ros_namespace_conventions=False)
 

@@ -170,7 +170,8 @@ def test_the_direct_replay_records_them_and_the_evaluation_reads_them(tmp_path, 
         np.testing.assert_allclose(boxes_from_detections(d3)[0], boxes_from_markers(markers)[0], atol=1e-9)
     labels = found[LABEL_INFO_TOPIC][0][1]
     assert labels.threshold == 0.0 and len(labels.class_map) == 30
-    via_detections, _ = evaluate_bag(out, MARKERS_TOPIC, tmp_path / "e1", plots=False, detections_topic=DETECTIONS_TOPIC)
+    via_detections, _ = evaluate_bag(out, MARKERS_TOPIC, tmp_path / "e1", plots=False,
+                                     detections_topic=DETECTIONS_TOPIC)
     via_markers, _ = evaluate_bag(out, MARKERS_TOPIC, tmp_path / "e2", plots=False)
     assert via_detections["replay"]["detections_topic"] == DETECTIONS_TOPIC
     assert via_markers["replay"]["detections_topic"] == MARKERS_TOPIC

@@ -8,9 +8,9 @@ no vision_msgs at all: then their check is an expected failure, not a pass.
 """
 from __future__ import annotations
 
+import ast
 import json
 import math
-import runpy
 from pathlib import Path
 
 import pytest
@@ -174,17 +174,18 @@ def test_the_foxglove_layout_has_the_three_panels_following_the_optical_frame():
     assert by_kind["RawMessages"]["topicPath"] == f"{NODE}/detections"
 
 
-def test_setup_py_installs_both_views(monkeypatch):
-    """setup.py's data_files, as setuptools would get them (its globs run from the checkout)."""
-    import setuptools
-
-    captured = {}
-    monkeypatch.setattr(setuptools, "setup", lambda **kwargs: captured.update(kwargs))
-    monkeypatch.chdir(REPO)
-    runpy.run_path(str(REPO / "setup.py"), run_name="__main__")
-    data_files = dict(captured["data_files"])
-    assert "rviz/detector.rviz" in data_files[f"share/{PACKAGE}/rviz"]
-    assert "foxglove/detector_layout.json" in data_files[f"share/{PACKAGE}/foxglove"]
+def test_setup_py_installs_both_views():
+    """setup.py's data_files install the two views (read from its syntax tree; its globs run from the checkout)."""
+    tree = ast.parse((REPO / "setup.py").read_text())
+    entries = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Tuple) and len(node.elts) == 2 and isinstance(node.elts[0], ast.JoinedStr):
+            target = "".join(v.value if isinstance(v, ast.Constant) else "{}" for v in node.elts[0].values)
+            entries[target] = [c.value for c in ast.walk(node.elts[1]) if isinstance(c, ast.Constant)]
+    patterns = {target: globs for target, globs in entries.items() if target.endswith(("/rviz", "/foxglove"))}
+    assert patterns == {"share/{}/rviz": ["rviz/*.rviz"], "share/{}/foxglove": ["foxglove/*.json"]}
+    assert sorted(p.name for p in (REPO / "rviz").glob("*.rviz")) == ["detector.rviz"]
+    assert sorted(p.name for p in (REPO / "foxglove").glob("*.json")) == ["detector_layout.json"]
 
 
 def test_every_topic_the_views_name_is_one_the_node_publishes(detector):
