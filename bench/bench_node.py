@@ -13,7 +13,8 @@ Prints one JSON object.
   Target < 5 ms. On a loaded machine wall times include waiting for a CPU, so the worker
   thread's CPU time outside the Predictor (``worker_cpu_outside_predictor_ms``) is reported too.
 - ``markers``: building one frame's 20-detection MarkerArray as rclpy objects and serialising it
-  (the old path) against writing its CDR directly (``marker_cdr``), best of 200.
+  (the old path) against writing its CDR directly (``marker_cdr``), best of 200; and building and
+  serialising that frame's Detection3DArray and Detection2DArray (``~/detections``, ``~/detections_2d``).
 - ``inference``: the node's own Predictor time per frame against the same Predictor on the same
   frame called directly in this thread (``predictor_alone_ms``), ``--inference-reps`` times each,
   alternated, each rep's node time against that rep's Predictor time, median over reps:
@@ -216,8 +217,18 @@ def marker_building(predictor, record, repeat: int = 200) -> dict:
     objects = best(lambda: serialize_message(detections_to_markers(detections, hdr)))
     direct = best(lambda: marker_array_cdr(detection_fields(detections), hdr.stamp.sec, hdr.stamp.nanosec,
                                            hdr.frame_id))
-    return {"detections": len(detections), "rclpy_objects_and_serialize_ms": objects, "cdr_direct_ms": direct,
-            "speed_up": round(objects / direct, 2)}
+    out = {"detections": len(detections), "rclpy_objects_and_serialize_ms": objects, "cdr_direct_ms": direct,
+           "speed_up": round(objects / direct, 2)}
+    from perspectivenet_ros import detection_msgs
+
+    if detection_msgs.UNAVAILABLE is None:  # ~/detections and ~/detections_2d: built and serialised per frame
+        def vision() -> None:
+            d3, d2 = detection_msgs.detection_arrays(detections, hdr)
+            serialize_message(d3)
+            serialize_message(d2)
+
+        out["vision_msgs_arrays_and_serialize_ms"] = best(vision)
+    return out
 
 
 def replay_throughput(predictor, bag: Path, folder: Path) -> dict:
