@@ -130,7 +130,7 @@ class NodeRunner:
         self._log_time: dict[int, int] = {}  # image stamp → its bag time
         self._answers: dict[int, int] = {}  # image stamp → detections, once its outputs are recorded
         self._overlays: set[int] = set()
-        self._detections: set[int] = set()  # image stamps whose Detection3DArray was recorded
+        self._detections: dict[int, set[str]] = {}  # image stamp → its vision_msgs topics recorded
         self._first_image_ns: int | None = None  # bag time of the first image fed
         self._label_info = None  # the latched LabelInfo, until the first image gives it a bag time
         #: The node publishes vision_msgs (and the replay records them) where vision_msgs is importable.
@@ -232,10 +232,9 @@ class NodeRunner:
     def _on_detections(self, topic: str, msg) -> None:
         stamp = stamp_ns(msg.header)
         self.recorder.write(topic, msg, self._log_time.get(stamp, stamp))
-        if topic == DETECTIONS_TOPIC:
-            with self._cond:
-                self._detections.add(stamp)
-                self._cond.notify_all()
+        with self._cond:
+            self._detections.setdefault(stamp, set()).add(topic)
+            self._cond.notify_all()
 
     def _on_label_info(self, msg) -> None:
         """Record the latched class map at the first image's bag time (held until that image is fed)."""
@@ -247,7 +246,7 @@ class NodeRunner:
 
     def _answered(self, stamp: int) -> bool:
         return stamp in self._answers and (self.params.overlay != "on" or stamp in self._overlays) and (
-            not self.structured or stamp in self._detections)
+            not self.structured or len(self._detections.get(stamp, ())) == 2)  # 3D and 2D arrays
 
     def feed(self, topic: str, msgtype: str, time_ns: int, raw: bytes) -> int | None:
         publisher = self._publishers.get(topic)

@@ -86,6 +86,17 @@ def test_node_replay_records_the_predictors_boxes_per_frame(bag, tmp_path, predi
         assert (overlay.encoding, overlay.width, overlay.height) == ("rgb8", *SIZE)
         assert image_from_msg(overlay).shape == (SIZE[1], SIZE[0], 3)
 
+    from perspectivenet_ros import detection_msgs
+
+    if detection_msgs.UNAVAILABLE is None:  # the node's structured outputs are recorded too, one per frame
+        from perspectivenet_ros.runners import DETECTIONS_2D_TOPIC, DETECTIONS_TOPIC, LABEL_INFO_TOPIC
+
+        assert len(found[DETECTIONS_TOPIC]) == len(found[DETECTIONS_2D_TOPIC]) == FRAMES
+        assert len(found[LABEL_INFO_TOPIC]) == 1
+        for msg in found[DETECTIONS_TOPIC]:
+            boxes = detection_msgs.boxes_from_detections(msg)[0]
+            np.testing.assert_allclose(boxes, boxes_from_markers(markers_by_stamp[stamp_of(msg)])[0], atol=1e-9)
+
     # mcap + mcap-ros2-support read the same bag
     mcap_file = next(out.glob("*.mcap"))
     with mcap_file.open("rb") as stream:
