@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +32,16 @@ from test_ros_detector import K, scene  # noqa: E402
 
 PITCH_DEG = 5.729577951308232  # 0.1 rad
 FRAMES = 3
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _sample_frames(n: int):
+    from itertools import islice
+
+    from perspectivenet_core.data.bag import read_bag
+
+    return list(islice(read_bag(REPO / "data" / "sample_bag"), n))
+
 
 LISTENER = textwrap.dedent("""
     import json, sys, threading
@@ -95,10 +106,9 @@ def test_another_process_receives_the_predictors_detections(graph, tiny_checkpoi
         wait_for(lambda: graph.io.count_subscribers("/perspectivenet/detections") > 0
                  and graph.io.count_subscribers("/perspectivenet/label_info") > 0, 90.0, "the listener")
         sent = []
-        for _ in range(FRAMES):
-            rgb = scene()
-            markers, hdr = camera.send_rgb(rgb, K)
-            sent.append((stamp_ns(hdr), predictor.predict(rgb, K, pitch=0.1, roll=0.0), markers))
+        for rec in _sample_frames(FRAMES):  # the sample bag's frames (640×480 SynthRooms test scenes)
+            markers, hdr = camera.send_rgb(rec.image, rec.K)
+            sent.append((stamp_ns(hdr), predictor.predict(rec.image, rec.K, pitch=0.1, roll=0.0), markers))
         assert node.set_parameters([Parameter("score_threshold", value=0.25)])[0].successful
         wait_for(lambda: node.core._label_info_sent is not None and node.core._label_info_sent[1] == 0.25,
                  what="the new LabelInfo")
