@@ -15,7 +15,7 @@ and their scale kept the head from reading it.
 
     tools/head_retrain.py --model M --data CACHE/synthrooms/train/synthrooms.json --out DIR
         [--variant raw|rms|blind] [--steps 1000] [--threads N] [--config config/train_frozen.yaml]
-    tools/head_retrain.py compare DIR [DIR ...] [--plot curves.png] [--window 50]
+    tools/head_retrain.py --compare DIR [DIR ...] [--plot curves.png] [--window 50]
 
 The run folder holds the trainer's usual ``log.jsonl`` (``loss_ori``, ``loss_dis``, ``loss_size`` per
 step), so :func:`perspectivenet_core.engine.curves.read_log` reads it; ``summary.json`` gives the
@@ -106,19 +106,10 @@ def compare(runs: list[Path], out: Path | None, window: int = 50, keys: tuple[st
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["compare"]:  # tools/head_retrain.py compare RUN_DIR... [--plot OUT.png]
-        c = argparse.ArgumentParser(prog="head_retrain.py compare")
-        c.add_argument("runs", nargs="+", type=Path)
-        c.add_argument("--plot", type=Path, default=None)
-        c.add_argument("--window", type=int, default=50)
-        opts = c.parse_args(argv[1:])
-        print(compare(opts.runs, opts.plot, opts.window))
-        return 0
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--model", type=Path, required=True, help="the trained checkpoint whose features are used")
-    p.add_argument("--data", type=Path, required=True, help="training set (Omni3D JSON)")
-    p.add_argument("--out", type=Path, required=True, help="run folder (resumes if it holds the same run)")
+    p.add_argument("--model", type=Path, help="the trained checkpoint whose features are used")
+    p.add_argument("--data", type=Path, help="training set (Omni3D JSON)")
+    p.add_argument("--out", type=Path, help="run folder (resumes if it holds the same run)")
     p.add_argument("--variant", choices=VARIANTS, default="raw")
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--lr", type=float, default=1e-3)
@@ -126,7 +117,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--config", type=Path, default=REPO / "config" / "train_frozen.yaml",
                    help="training config whose data settings and optimiser are used (its model is --model's)")
+    p.add_argument("--compare", type=Path, nargs="+", metavar="RUN", default=None,
+                   help="instead of training: these runs' 3D losses per --window steps (and --plot PNG)")
+    p.add_argument("--plot", type=Path, default=None)
+    p.add_argument("--window", type=int, default=50)
     args = p.parse_args(argv)
+    if args.compare:
+        print(compare(args.compare, args.plot, args.window))
+        return 0
+    missing = [f"--{name}" for name in ("model", "data", "out") if getattr(args, name) is None]
+    if missing:
+        p.error(f"the following arguments are required to train: {', '.join(missing)}")
     if args.threads:
         torch.set_num_threads(args.threads)
 
