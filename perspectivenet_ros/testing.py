@@ -44,6 +44,20 @@ def wait_for(predicate: Callable[[], bool], timeout: float = TIMEOUT_S, what: st
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
+def child_env(**extra: str) -> dict[str, str]:
+    """This process's environment for a child process that runs rclpy (a detector, a camera), plus ``extra``.
+
+    The ROS wheels re-exec Python once to set the library path and mark it done: a child that
+    inherits the mark without the path must bootstrap its own, so the mark is dropped then.
+    """
+    import os
+
+    env = dict(os.environ)
+    if "LD_LIBRARY_PATH" not in env:
+        env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
+    return {**env, "OMP_NUM_THREADS": "1", **extra}
+
+
 def header(stamp_ns: int, frame_id: str = "camera_optical_frame") -> Header:
     h = Header(frame_id=frame_id)
     h.stamp.sec, h.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)

@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -27,7 +26,7 @@ from perspectivenet_core.data.bag_messages import stamp_ns  # noqa: E402
 from perspectivenet_ros.detection_msgs import boxes_from_detections  # noqa: E402
 from perspectivenet_ros.detector_node import LABEL_INFO_QOS  # noqa: E402
 from perspectivenet_ros.markers import boxes_from_markers  # noqa: E402
-from perspectivenet_ros.testing import Camera, wait_for  # noqa: E402
+from perspectivenet_ros.testing import Camera, child_env, wait_for  # noqa: E402
 from test_ros_detector import K, scene  # noqa: E402
 
 PITCH_DEG = 5.729577951308232  # 0.1 rad
@@ -84,13 +83,6 @@ LISTENER = textwrap.dedent("""
 """)
 
 
-def _child_env() -> dict[str, str]:
-    env = dict(os.environ)
-    if "LD_LIBRARY_PATH" not in env:
-        env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)  # the child bootstraps its own library path
-    return env
-
-
 @pytest.mark.slow
 def test_another_process_receives_the_predictors_detections(graph, tiny_checkpoint):
     from perspectivenet_core.predictor import Predictor
@@ -99,7 +91,7 @@ def test_another_process_receives_the_predictors_detections(graph, tiny_checkpoi
     node = graph.detector(predictor, gravity_source="fixed", pitch_deg=PITCH_DEG)
     camera = Camera(graph)
     camera.wait_connected()
-    listener = subprocess.Popen([sys.executable, "-c", LISTENER], env=_child_env(), stdout=subprocess.PIPE,
+    listener = subprocess.Popen([sys.executable, "-c", LISTENER], env=child_env(), stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
     try:
         assert json.loads(listener.stdout.readline())["kind"] == "ready"
@@ -209,7 +201,7 @@ NO_VISION = textwrap.dedent("""
 def test_without_vision_msgs_the_node_publishes_markers_and_says_why_once(graph, tiny_checkpoint):
     child = subprocess.Popen([sys.executable, "-c", NO_VISION, str(tiny_checkpoint), "--ros-args", "-p",
                               "gravity_source:=fixed", "-p", "input_reliability:=reliable", "-p",
-                              "score_threshold:=0.0"], env=_child_env(), stdout=subprocess.PIPE,
+                              "score_threshold:=0.0"], env=child_env(), stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True)
     try:
         camera = Camera(graph)

@@ -11,7 +11,6 @@
 """
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -33,7 +32,7 @@ from perspectivenet_ros.conversions import rgb_to_image
 from perspectivenet_ros.marker_cdr import marker_array_cdr
 from perspectivenet_ros.markers import boxes_from_markers, detection_fields, detections_to_markers
 from perspectivenet_ros.overlay import draw_overlay
-from perspectivenet_ros.testing import Camera, camera_info, header, wait_for
+from perspectivenet_ros.testing import Camera, camera_info, child_env, header, wait_for
 from test_ros_detector import H, K, W, assert_markers_match, scene
 
 PITCH_DEG = 5.729577951308232  # 0.1 rad
@@ -157,19 +156,12 @@ CHILD = textwrap.dedent("""
 """)
 
 
-def _child_env() -> dict[str, str]:
-    env = dict(os.environ)
-    if "LD_LIBRARY_PATH" not in env:
-        env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)  # let the child bootstrap its own library path
-    return {**env, "OMP_NUM_THREADS": "1"}
-
-
 def test_detector_process_survives_warning_error_warning_and_answers(graph, tiny_checkpoint):
     child = subprocess.Popen(
         [sys.executable, "-c", CHILD, str(tiny_checkpoint), "--ros-args", "-p", "gravity_source:=fixed",
          "-p", f"pitch_deg:={PITCH_DEG}", "-p", "input_reliability:=reliable", "-p", "warn_throttle_s:=0.0",
          "-p", "score_threshold:=0.0", "-p", "max_detections:=20", "-p", "diagnostics_period_s:=0.05"],
-        env=_child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         camera = Camera(graph)
         diagnostics = graph.subscribe(DiagnosticArray, "/diagnostics")

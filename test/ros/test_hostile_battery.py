@@ -20,7 +20,6 @@ where there is one), then a good frame. Checked:
 from __future__ import annotations
 
 import array
-import os
 import signal
 import subprocess
 import sys
@@ -36,7 +35,7 @@ from sensor_msgs.msg import CompressedImage, Image
 from hostile_inputs import jpeg_claiming, png_claiming
 from perspectivenet_core.data.bag_messages import stamp_ns
 from perspectivenet_ros.conversions import rgb_to_image
-from perspectivenet_ros.testing import Camera, camera_info, header, imu, wait_for
+from perspectivenet_ros.testing import Camera, camera_info, child_env, header, imu, wait_for
 from test_ros_detector import H, K, W, assert_markers_match, scene
 
 S = 1_000_000_000
@@ -79,13 +78,6 @@ CHILD = f"FAULTS = {FAULTS!r}\n" + textwrap.dedent("""
 """)
 
 
-def _child_env() -> dict[str, str]:
-    env = dict(os.environ)
-    if "LD_LIBRARY_PATH" not in env:
-        env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)  # let the child bootstrap its own library path
-    return {**env, "OMP_NUM_THREADS": "1"}
-
-
 def marked(rgb: np.ndarray, fault: str) -> np.ndarray:
     """``rgb`` with the top-left pixel on which the child's Predictor injects ``fault``."""
     out = rgb.copy()
@@ -112,7 +104,7 @@ class DetectorProcess:
         self.diagnostics = graph.subscribe(DiagnosticArray, "/diagnostics")
         self.skips: Counter[str] = Counter()  # the frames sent to be refused, by kind
         self.answered = 0  # the frames sent to be used
-        self.child = subprocess.Popen(argv, env=_child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        self.child = subprocess.Popen(argv, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                       text=True)
 
     def wait_ready(self, imu_input: bool = False) -> None:
