@@ -6,7 +6,8 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 PYTEST_ARGS ?=
 
-.PHONY: venv test test-kernels clean demo demo-real sample-bag train-default results bench short-runs ablations realism \
+.PHONY: venv test test-kernels clean demo demo-real sample-bag train-default results bench bench-smoke short-runs \
+	ablations realism \
 	gpu-run
 
 venv: $(STAMP)
@@ -97,6 +98,10 @@ realism: $(STAMP)
 # Every benchmark in bench/ with small N; all figures in bench_results.json.
 bench: $(TEST_STAMP)
 	$(VENV)/bin/python bench/run_all.py --out bench_results.json
+
+# Every benchmark at its smallest size (CI runs it after the tests): fails when one no longer runs.
+bench-smoke: $(TEST_STAMP)
+	$(VENV)/bin/python bench/run_all.py --smoke --out $(or $(BENCH_SMOKE_OUT),bench_smoke.json)
 
 GPU_RUN_OUT ?= gpu_run_output
 

@@ -63,7 +63,7 @@ SMOKE: dict[str, list[str]] = {
     "bench_eval": ["--repeat", "1", "--smoke"],
     "bench_transport": ["--frames", "2", "--smoke"],
     "bench_train_step": ["--steps", "1", "--scenes", "2", "--threads", "1"],
-    "bench_realism": ["--scenes", "1"],
+    "bench_realism": ["--scenes", "1", "--classifiers", "efficientnet_lite0"],
     "bench_head_health": ["--scenes", "2", "--no-probe"],
 }
 
@@ -109,6 +109,10 @@ def main(argv: list[str] | None = None) -> int:
         results[name] = run_one(name, table[name])
         status = "failed" if "error" in results[name] else "ok"
         print(f"[bench] {name}: {status} in {results[name]['wall_s']} s", file=sys.stderr, flush=True)
+    if args.smoke and "figures" in results.get("bench_node", {}):  # both of its cases ran: 0 and 20 detections
+        node = results["bench_node"]["figures"]["node"]
+        if not (node["0_detections"]["detections_per_frame"] == 0 < node["20_detections"]["detections_per_frame"]):
+            results["bench_node"]["error"] = f"the 0- and 20-detection cases did not both run: {node}"
     text = json.dumps(results, indent=1)
     args.out.write_text(text + "\n")
     print(text)
