@@ -20,6 +20,7 @@ box_jitter: 0.0
 feature_cache: auto
 model:
   frozen_trunk: true
+  fpn_norm: gn             # (the lite preset's): GroupNorm keeps the trained layers' scale after the frozen trunk
   loss:
     pp: 10.0
     proj: 10.0

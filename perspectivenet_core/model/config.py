@@ -241,12 +241,12 @@ class ModelConfig:
 
         EfficientNet-Lite0 (TensorFlow padding, timm's ``tf_efficientnet_lite0``) with the
         wheel's ImageNet weights, frozen BatchNorm, stem and stride-2/4 stages frozen; a 128-channel
-        FPN over its stride-8/16/32 stages plus a max-pool level (4 levels, one anchor size each),
+        FPN with GroupNorm over its stride-8/16/32 stages plus a max-pool level (4 levels, one anchor size each),
         FC 256, K = 4 templates reaching half an extended box beyond it, the camera head on and
         symmetry-aware 3D targets. Input normalisation is TensorFlow's ``(x − 127) / 128``.
         """
         base = dict(
-            backbone="efficientnet_lite0", norm="frozen_bn", backbone_weights=IMAGENET, freeze_at=3,
+            backbone="efficientnet_lite0", norm="frozen_bn", fpn_norm="gn", backbone_weights=IMAGENET, freeze_at=3,
             image_mean=TF_LITE_MEAN, image_std=TF_LITE_STD, fpn_channels=128, fc_dim=256,
             min_size=240, max_size=320, anchor_sizes=(24, 48, 96, 192), num_templates=4,
             template_range=(-0.5, 1.5), template_init="data", heatmap_conv_dims=(128,) * 4, camera_head=True,

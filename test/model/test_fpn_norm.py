@@ -3,7 +3,7 @@
 Without a norm, the FPN layers trained on the frozen Lite0 trunk grew (AdamW at 1e-3) until the RoI
 features averaged |x| ≈ 24 and the 3D and perspective-point heads' first pre-activations ≈ 1,400: the
 heads saturated and output their class prior. GroupNorm after each FPN convolution (``fpn_norm: gn``,
-config/train_frozen_gn.yaml) makes the RoI features independent of the FPN weights' scale.
+the lite preset's and config/train_frozen.yaml's) makes the RoI features independent of the FPN weights' scale.
 Checkpoints written before keep their FPN (no norm).
 """
 from __future__ import annotations
@@ -31,9 +31,13 @@ def _roi_feature_scale(model, image: torch.Tensor) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("config_file, invariant", [("train_frozen_gn.yaml", True), ("train_frozen.yaml", False)])
-def test_roi_features_keep_their_scale_whatever_the_fpn_weights_with_groupnorm(config_file, invariant):
-    config = load_train_config(REPO / "config" / config_file).model
+@pytest.mark.parametrize("fpn_norm, invariant", [(None, True), ("auto", False)])
+def test_roi_features_keep_their_scale_whatever_the_fpn_weights_with_groupnorm(fpn_norm, invariant):
+    import dataclasses
+
+    config = load_train_config(REPO / "config" / "train_frozen.yaml").model  # the recipe's network
+    if fpn_norm is not None:  # the network of the models before: no norm after the frozen-BN trunk
+        config = dataclasses.replace(config, fpn_norm=fpn_norm)
     torch.manual_seed(0)
     model = build_model(config)
     image = torch.rand(3, 240, 320, generator=torch.Generator().manual_seed(1))
@@ -43,14 +47,15 @@ def test_roi_features_keep_their_scale_whatever_the_fpn_weights_with_groupnorm(c
             if isinstance(module, nn.Conv2d):
                 module.weight.mul_(10.0)  # what training did to the un-normalised FPN, and more
     after = _roi_feature_scale(model, image)
-    if invariant:  # the candidate recipe: GroupNorm after each FPN convolution
+    if invariant:  # the recipe: GroupNorm after each FPN convolution
         assert 0.3 < before < 3.0, before
         assert after == pytest.approx(before, rel=0.05), (before, after)
-    else:  # the shipped model's recipe (no norm): the scale follows the weights, as training made it do
+    else:  # no norm (the models before): the scale follows the weights, as training made it do
         assert after > 5 * before, (before, after)
 
 
 def test_fpn_norm_choices_and_old_configs():
+    assert ModelConfig.lite().fpn_norm == "gn"
     old = {k: v for k, v in ModelConfig.lite().to_dict().items() if k != "fpn_norm"}  # a checkpoint of before
     assert ModelConfig.from_dict(old).fpn_norm == "auto"
     from perspectivenet_core.model.backbone import fpn_norm_layer
