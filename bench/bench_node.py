@@ -227,7 +227,9 @@ def marker_building(predictor, record, repeat: int = 200) -> dict:
             serialize_message(d3)
             serialize_message(d2)
 
-        out["vision_msgs_arrays_and_serialize_ms"] = best(vision)
+        out["vision_msgs_arrays_and_serialize_ms"] = best(vision)  # as rclpy objects
+        out["vision_msgs_cdr_direct_ms"] = best(lambda: detection_msgs.detection_arrays_cdr(  # what the node does
+            detections, hdr.stamp.sec, hdr.stamp.nanosec, hdr.frame_id))
     return out
 
 

@@ -20,6 +20,7 @@ publishes markers only.
 """
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -147,3 +148,63 @@ def register_types(typestore) -> None:
     for path in sorted(folder.glob("*.msg")):
         types.update(get_types_from_msg(path.read_text(), f"vision_msgs/msg/{path.stem}"))
     typestore.register(types)
+
+
+# --- CDR straight from the arrays (as marker_cdr does for the markers) ---------------------------------------
+_U32, _STAMP, _F64 = struct.Struct("<I"), struct.Struct("<iI"), struct.Struct("<d")
+_ZERO_COVARIANCE = b"\x00" * (36 * 8)
+
+
+def _string(text: str) -> bytes:
+    data = text.encode()
+    return _U32.pack(len(data) + 1) + data + b"\x00"
+
+
+class _Writer:
+    """CDR (little endian) after the 4-byte encapsulation header: alignment counted from its end."""
+
+    def __init__(self) -> None:
+        self.chunks, self.offset = [b"\x00\x01\x00\x00"], 0
+
+    def put(self, data: bytes, align: int = 1) -> None:
+        pad = -self.offset % align
+        if pad:
+            self.chunks.append(b"\x00" * pad)
+        self.chunks.append(data)
+        self.offset += pad + len(data)
+
+    def bytes(self) -> bytes:
+        return b"".join(self.chunks)
+
+
+def detection_arrays_cdr(detections, sec: int, nanosec: int, frame_id: str) -> tuple[bytes, bytes]:
+    """:func:`detection_arrays` as serialized messages (Detection3DArray, Detection2DArray), without rclpy objects."""
+    centres, quats = _poses(detections)
+    boxes = np.asarray(detections.boxes3d, dtype=np.float64).reshape(-1, 7)
+    boxes2d = np.asarray(detections.boxes2d, dtype=np.float64).reshape(-1, 4)
+    header = _STAMP.pack(int(sec), int(nanosec)) + _string(frame_id)
+    poses = np.concatenate([centres, quats], 1).astype("<f8")
+    sizes = boxes[:, 3:6].astype("<f8")
+    centre2d = np.stack([(boxes2d[:, 0] + boxes2d[:, 2]) / 2, (boxes2d[:, 1] + boxes2d[:, 3]) / 2,
+                         np.zeros(len(boxes2d)), boxes2d[:, 2] - boxes2d[:, 0], boxes2d[:, 3] - boxes2d[:, 1]],
+                        1).astype("<f8")  # position x, y, theta, size_x, size_y
+    scores = np.asarray(detections.scores, dtype=np.float64).reshape(-1)
+    names = [_string(str(n)) for n in detections.class_names]
+    out = []
+    for two_d in (False, True):
+        w = _Writer()
+        w.put(header, 4)
+        w.put(_U32.pack(len(names)), 4)
+        for i, name in enumerate(names):
+            w.put(header, 4)
+            w.put(_U32.pack(1), 4)  # results: one hypothesis
+            w.put(name, 4)
+            w.put(_F64.pack(float(scores[i])), 8)
+            w.put(poses[i].tobytes() + _ZERO_COVARIANCE, 8)  # pose.pose, pose.covariance
+            if two_d:
+                w.put(centre2d[i].tobytes(), 8)  # bbox: center (position, theta), size_x, size_y
+            else:
+                w.put(poses[i].tobytes() + sizes[i].tobytes(), 8)  # bbox: center, size
+            w.put(_string(""), 4)  # id
+        out.append(w.bytes())
+    return out[0], out[1]

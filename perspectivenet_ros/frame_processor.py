@@ -27,8 +27,8 @@ class FrameOutputs:
 
     markers: bytes  # visualization_msgs/MarkerArray, serialized (DELETEALL, then 4 markers per detection)
     overlay: object | None  # sensor_msgs/Image, or None when not asked for
-    detections: object | None  # vision_msgs/Detection3DArray, or None without vision_msgs
-    detections_2d: object | None  # vision_msgs/Detection2DArray, or None without vision_msgs
+    detections: bytes | None  # vision_msgs/Detection3DArray, serialized; None without vision_msgs
+    detections_2d: bytes | None  # vision_msgs/Detection2DArray, serialized; None without vision_msgs
     count: int  # detections published
     non_finite: int  # detections dropped for a non-finite number
 
@@ -113,7 +113,8 @@ class FrameProcessor:
         header = normalized_header(header)
         markers, image = frame_outputs(detections, frame, header, overlay=overlay)
         d3 = d2 = None
-        if self.structured:
-            d3, d2 = detection_msgs.detection_arrays(detections, header)
+        if self.structured:  # serialized directly, as the markers (a third of the time of rclpy objects)
+            d3, d2 = detection_msgs.detection_arrays_cdr(detections, int(header.stamp.sec), int(header.stamp.nanosec),
+                                                         header.frame_id)
         return FrameOutputs(markers=markers, overlay=image, detections=d3, detections_2d=d2, count=len(detections),
                             non_finite=non_finite)

@@ -95,8 +95,9 @@ class DirectRunner:
         if out.overlay is not None:
             self.recorder.write(OVERLAY_TOPIC, out.overlay, time_ns)
         if out.detections is not None:
-            self.recorder.write(DETECTIONS_TOPIC, out.detections, time_ns)
-            self.recorder.write(DETECTIONS_2D_TOPIC, out.detections_2d, time_ns)
+            self.recorder.write_raw(DETECTIONS_TOPIC, detection_msgs.DETECTIONS_TYPE, time_ns, out.detections)
+            self.recorder.write_raw(DETECTIONS_2D_TOPIC, detection_msgs.DETECTIONS_2D_TYPE, time_ns,
+                                    out.detections_2d)
         return out.count
 
     def finish(self) -> dict:

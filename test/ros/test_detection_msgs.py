@@ -224,3 +224,20 @@ def test_label_info_is_latched():
     from rclpy.qos import DurabilityPolicy
 
     assert LABEL_INFO_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL and LABEL_INFO_QOS.depth == 1
+
+
+@pytest.mark.parametrize("n", [0, 1, 7])
+def test_the_serialized_arrays_are_the_rclpy_messages(n):
+    """The node publishes the arrays' CDR written directly; they deserialize to detection_arrays' messages."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from perspectivenet_ros.detection_msgs import detection_arrays, detection_arrays_cdr
+    from perspectivenet_ros.testing import header
+    from test_empty_frames import detections
+
+    d = detections(n, seed=n)
+    hdr = header(1_700_000_000_123_456_789, "cam_frame")
+    objects = detection_arrays(d, hdr)
+    raw = detection_arrays_cdr(d, hdr.stamp.sec, hdr.stamp.nanosec, hdr.frame_id)
+    for msg, data, cls in zip(objects, raw, (vision_msgs.Detection3DArray, vision_msgs.Detection2DArray)):
+        assert deserialize_message(data, cls) == msg and len(data) == len(serialize_message(msg))
