@@ -1,4 +1,4 @@
-# Frozen ImageNet trunk trained from its stored outputs (issue #21): the EfficientNet-Lite0 trunk
+# Frozen ImageNet trunk trained from its stored outputs: the EfficientNet-Lite0 trunk
 # stays at the wheel's ImageNet weights (no gradient, eval-mode norms) and its stride-8/16/32 maps
 # of every training image and its mirror are computed once into the feature cache
 # ($PN_CACHE/features/); only the FPN, RPN, RoI branches and camera head train. Photometric
