@@ -1,4 +1,4 @@
-# Old renders against new at equal length (issue #25 item 4): the frozen Lite0 of config/train_frozen.yaml
+# Old renders against new at equal length: the frozen Lite0 of config/train_frozen.yaml
 # with its schedule shape at 4,000 steps, trained once on each renderer's images of the same seeds
 # (0..1199) and evaluated on the sample photos and on both renderers' test seeds.
 preset: lite

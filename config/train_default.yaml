@@ -14,7 +14,7 @@ weight_decay: 0.0001
 max_iters: 1500
 lr_steps: [1200, 1400]
 warmup_iters: 50
-consistency_from: 0        # L_p and L_proj over the whole stage (issue #11: they acted on 7 % before)
+consistency_from: 0        # L_p and L_proj over the whole stage (they acted on 7 % in an earlier recipe)
 checkpoint_every: 50
 eval_every: 0
 photometric: 0.8

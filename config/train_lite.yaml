@@ -11,7 +11,7 @@ weight_decay: 0.0001
 max_iters: 5000
 lr_steps: [4000, 4600]
 warmup_iters: 100
-consistency_from: 2000     # L_p and L_proj for the last 60 % of the run (issue #11: 7 % before)
+consistency_from: 2000     # L_p and L_proj for the last 60 % of the run (7 % in an earlier recipe)
 checkpoint_every: 50
 eval_every: 0
 photometric: 0.8

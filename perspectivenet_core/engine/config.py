@@ -141,7 +141,7 @@ class TrainConfig:
 
         The consistency losses join at 40 % of the run rather than after the second decay: the
         paper's "after the second decay" is 5,000 of 40,000 iterations at lr/100; on a schedule
-        25× shorter that left L_p and L_proj ~900 steps at lr ≤ 1e-5 (issue #11), so they act here
+        25× shorter that left L_p and L_proj ~900 steps at lr ≤ 1e-5, so they act here
         over the same share of the run as L_pp has trained alone before them.
         """
         return cls(model=ModelConfig.lite(), short_side=240, flip_prob=0.5, box_jitter=0.05, photometric=0.8,
